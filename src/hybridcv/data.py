@@ -1,0 +1,174 @@
+"""Synthetic four-class dataset and the linear-SVM baseline.
+
+The dataset is rebuilt exactly as in paper-spec §1 (the authors'
+``generate_synthetic_dataset_easy``): ``make_classification`` with 1000 samples, 8 informative
+features, 4 classes, 3 clusters per class, ``class_sep=3.0``, ``flip_y=0.02`` and
+``random_state=17``; a ``MinMaxScaler`` fitted on all 1000 samples *before* the split; then a
+stratified 700/300 ``train_test_split`` with ``random_state=17``.
+The 300-sample split is the validation set; there is no third split (§1, A16).
+
+Labels are kept as integers; :func:`one_hot` gives the one-hot form used for the cross-entropy loss
+(§4). The accuracy thresholds follow §7 (the fixed 0.72 SVM threshold, A15) and A12.
+"""
+
+from __future__ import annotations
+
+import functools
+from dataclasses import dataclass
+
+import numpy as np
+from sklearn.datasets import make_classification
+from sklearn.model_selection import train_test_split
+from sklearn.preprocessing import MinMaxScaler
+from sklearn.svm import LinearSVC
+
+__all__ = [
+    "FAILED_THRESHOLD",
+    "N_CLASSES",
+    "N_FEATURES",
+    "N_SAMPLES",
+    "RANDOM_STATE",
+    "TRAIN_SIZE",
+    "WELL_TRAINED_THRESHOLD",
+    "Dataset",
+    "load_dataset",
+    "one_hot",
+    "svm_baseline",
+]
+
+N_FEATURES: int = 8
+"""Number of input features (paper-spec §1)."""
+
+N_CLASSES: int = 4
+"""Number of classes (paper-spec §1)."""
+
+N_SAMPLES: int = 1000
+"""Total number of samples before the split (paper-spec §1)."""
+
+TRAIN_SIZE: float = 0.7
+"""Training fraction of the stratified split: 700 train / 300 validation (paper-spec §1)."""
+
+RANDOM_STATE: int = 17
+"""Random state of both ``make_classification`` and the split (paper-spec §1, A16)."""
+
+WELL_TRAINED_THRESHOLD: float = 0.72
+"""Max validation accuracy above which a network counts as well trained: the paper's linear-SVM
+score, kept fixed for comparability even though it recomputes to ~0.74 (paper-spec §7, A15)."""
+
+FAILED_THRESHOLD: float = 0.30
+"""Max validation accuracy at or below which a network counts as failed; between this and
+:data:`WELL_TRAINED_THRESHOLD` it is poorly trained (paper-spec A12)."""
+
+
+@dataclass(frozen=True)
+class Dataset:
+    """The scaled synthetic dataset and its stratified train/validation split (paper-spec §1).
+
+    Attributes:
+        x_train: ``(700, 8)`` float32 features, each in [0, 1].
+        y_train: ``(700,)`` int32 labels in ``{0, 1, 2, 3}``.
+        x_val: ``(300, 8)`` float32 validation features.
+        y_val: ``(300,)`` int32 validation labels.
+        x_all: ``(1000, 8)`` float32 features of all samples, in generation order, after scaling.
+        y_all: ``(1000,)`` int32 labels of all samples, in generation order.
+    """
+
+    x_train: np.ndarray
+    y_train: np.ndarray
+    x_val: np.ndarray
+    y_val: np.ndarray
+    x_all: np.ndarray
+    y_all: np.ndarray
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    """Return ``a`` marked read-only, so the cached arrays cannot be mutated by callers."""
+    a.setflags(write=False)
+    return a
+
+
+@functools.lru_cache(maxsize=1)
+def load_dataset() -> Dataset:
+    """Build the paper's synthetic dataset exactly as paper-spec §1 describes.
+
+    The result is deterministic and cached; its arrays are read-only (copy them before mutating).
+
+    Returns:
+        A :class:`Dataset` with the 700/300 split and the 1000 scaled samples.
+    """
+    x, y = make_classification(
+        n_samples=N_SAMPLES,
+        n_features=N_FEATURES,
+        n_informative=N_FEATURES,
+        n_redundant=0,
+        n_repeated=0,
+        n_classes=N_CLASSES,
+        n_clusters_per_class=3,
+        class_sep=3.0,
+        flip_y=0.02,
+        random_state=RANDOM_STATE,
+    )
+    # Fitted on all 1000 samples before the split, as in the authors' code (§1).
+    x = MinMaxScaler().fit(x).transform(x)
+    x_train, x_val, y_train, y_val = train_test_split(
+        x, y, train_size=TRAIN_SIZE, random_state=RANDOM_STATE, stratify=y
+    )
+
+    def feats(a: np.ndarray) -> np.ndarray:
+        return _readonly(np.ascontiguousarray(a, dtype=np.float32))
+
+    def labels(a: np.ndarray) -> np.ndarray:
+        return _readonly(np.ascontiguousarray(a, dtype=np.int32))
+
+    return Dataset(
+        x_train=feats(x_train),
+        y_train=labels(y_train),
+        x_val=feats(x_val),
+        y_val=labels(y_val),
+        x_all=feats(x),
+        y_all=labels(y),
+    )
+
+
+def one_hot(y: np.ndarray, n_classes: int = N_CLASSES) -> np.ndarray:
+    """One-hot encode integer labels (the ``to_categorical`` step of paper-spec §1).
+
+    Args:
+        y: Integer labels of any shape, each in ``[0, n_classes)``.
+        n_classes: Number of classes.
+
+    Returns:
+        A float32 array of shape ``y.shape + (n_classes,)``.
+
+    Raises:
+        ValueError: If ``y`` is not integer-valued or holds a label outside ``[0, n_classes)``.
+    """
+    y = np.asarray(y)
+    if not np.issubdtype(y.dtype, np.integer):
+        raise ValueError(f"labels must be integers, got dtype {y.dtype}")
+    if y.size and (y.min() < 0 or y.max() >= n_classes):
+        raise ValueError(f"labels must lie in [0, {n_classes}), got range [{y.min()}, {y.max()}]")
+    return np.eye(n_classes, dtype=np.float32)[y]
+
+
+@functools.lru_cache(maxsize=1)
+def _svm_scores() -> tuple[float, float]:
+    """Cached ``(train_accuracy, val_accuracy)`` of the §7 linear SVM."""
+    ds = load_dataset()
+    svm = LinearSVC(C=1, random_state=RANDOM_STATE).fit(ds.x_train, ds.y_train)
+    return float(svm.score(ds.x_train, ds.y_train)), float(svm.score(ds.x_val, ds.y_val))
+
+
+def svm_baseline() -> dict[str, float]:
+    """Fit the paper's linear-SVM baseline (paper-spec §7, the authors' ``linear_fitting.py``).
+
+    ``LinearSVC(C=1, random_state=17)`` is fit on the 700 training samples of :func:`load_dataset`
+    (integer labels, the ``argmax`` of the one-hot ones). The paper reports 0.72; scikit-learn
+    1.9.1 recomputes train 0.743 / validation 0.740 (§7, A15). The fit is cached
+    (``functools.lru_cache``); each call returns a fresh dict, so callers may mutate it.
+
+    Returns:
+        ``{"train_accuracy": ..., "val_accuracy": ...}`` as Python floats.
+    """
+    train_accuracy, val_accuracy = _svm_scores()
+    return {"train_accuracy": train_accuracy, "val_accuracy": val_accuracy}

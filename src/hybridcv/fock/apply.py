@@ -1,0 +1,84 @@
+"""Applying gate matrices to batched Fock-basis states (pure JAX).
+
+A pure state is a ket of shape ``(batch, D, ..., D)`` with mode k on axis ``k + 1`` (mode 0 most
+significant, the reference order). The functions here take the *array axis* a gate acts on rather
+than a mode number, so the same code serves a density matrix stored as ket axes followed by bra
+axes: apply ``U`` to the ket axis and ``U^*`` to the bra axis (see :mod:`hybridcv.fock.mixed`).
+
+Gate arrays may be unbatched (``(D, D)``, diagonals ``(D,)``, beamsplitter blocks
+``(2D-1, D, D)``) or carry the state's batch axis first (per-sample, data-dependent gates).
+"""
+
+from __future__ import annotations
+
+import functools
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+
+@functools.partial(jax.jit, static_argnames=("axis",))
+def apply_matrix(state: jax.Array, u: jax.Array, axis: int) -> jax.Array:
+    """``psi'[..., m, ...] = sum_n U[m, n] psi[..., n, ...]`` on one array axis.
+
+    ``u``: ``(D, D)`` or ``(batch, D, D)`` with ``batch == state.shape[0]``.
+    """
+    s = jnp.moveaxis(state, axis, -1)
+    if u.ndim == 2:
+        out = s @ u.T
+    else:
+        b = s.shape[0]
+        flat = s.reshape(b, -1, s.shape[-1])
+        out = jnp.einsum("bkn,bmn->bkm", flat, u).reshape(s.shape)
+    return jnp.moveaxis(out, -1, axis)
+
+
+@functools.partial(jax.jit, static_argnames=("axis",))
+def apply_diagonal(state: jax.Array, d: jax.Array, axis: int) -> jax.Array:
+    """Multiply by a diagonal gate (rotation, Kerr) on one axis. ``d``: ``(D,)`` or ``(batch, D)``."""
+    shape = [1] * state.ndim
+    shape[axis] = d.shape[-1]
+    if d.ndim == 2:
+        shape[0] = d.shape[0]
+    return state * d.reshape(shape)
+
+
+@functools.cache
+def _skew_indices(cutoff: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Index tables between a two-mode block ``psi[p, q]`` and its photon-number form.
+
+    ``V[N, p] = psi[p, N - p]`` (entries with ``N - p`` outside ``[0, D)`` point anywhere valid;
+    the blocks' matching columns are zero), and back: ``psi[m, n] = W[m + n, m]``.
+    """
+    n_tot = 2 * cutoff - 1
+    p = np.broadcast_to(np.arange(cutoff)[None, :], (n_tot, cutoff))
+    q = np.clip(np.arange(n_tot)[:, None] - p, 0, cutoff - 1)
+    m = np.arange(cutoff)
+    back_n = m[:, None] + m[None, :]
+    back_m = np.broadcast_to(m[:, None], (cutoff, cutoff))
+    i32 = np.int32  # fixed width: the same tables serve 32- and 64-bit JAX
+    return p.astype(i32), q.astype(i32), (back_n.astype(i32), back_m.astype(i32))
+
+
+@functools.partial(jax.jit, static_argnames=("axes",))
+def apply_two_mode_blocks(state: jax.Array, blocks: jax.Array, axes: tuple[int, int]) -> jax.Array:
+    """Apply a photon-number-conserving two-mode gate given as blocks ``B[N, m, p]``.
+
+    ``psi'[.., m, .., n, ..] = sum_p B[m+n, m, p] psi[.., p, .., m+n-p, ..]`` with the gate's first
+    mode on ``axes[0]`` and its second on ``axes[1]`` (any order). ``blocks``: ``(2D-1, D, D)`` or
+    ``(batch, 2D-1, D, D)``. Cost ``O(D^3)`` per pair instead of ``O(D^4)`` for the dense tensor.
+    """
+    j, k = axes
+    d = state.shape[j]
+    s = jnp.moveaxis(state, (j, k), (-2, -1))
+    pi, qi, (bn, bm) = _skew_indices(d)
+    v = s[..., pi, qi]  # (..., N, p)
+    if blocks.ndim == 3:
+        w = jnp.einsum("...Np,Nmp->...Nm", v, blocks)
+    else:
+        b = v.shape[0]
+        flat = v.reshape(b, -1, *v.shape[-2:])
+        w = jnp.einsum("bkNp,bNmp->bkNm", flat, blocks).reshape(v.shape)
+    out = w[..., bn, bm]
+    return jnp.moveaxis(out, (-2, -1), (j, k))

@@ -1,0 +1,156 @@
+"""Circuits as lists of primitive ops, the template blocks, and running them on a ket.
+
+A primitive :class:`Op` names a gate (``Dgate``, ``Sgate``, ``Rgate``, ``Kgate``, ``BSgate``), the
+modes it acts on and its parameters (scalars or arrays with a leading batch axis). The blocks of
+the reference format (``Interferometer``, ``CVNeuralNetLayer``, ``HybridEncoding``) expand into
+primitive ops exactly as PennyLane's templates do (shared/reference/README.md, "PennyLane
+templates"); the expansions are checked against each reference case's ``ops_expanded``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+
+from hybridcv.fock import gates
+from hybridcv.fock.apply import apply_diagonal, apply_matrix, apply_two_mode_blocks
+
+PRIMITIVE_ARITY: dict[str, tuple[int, int]] = {
+    # gate: (number of params, number of modes)
+    "Dgate": (2, 1),
+    "Sgate": (2, 1),
+    "Rgate": (1, 1),
+    "Kgate": (1, 1),
+    "BSgate": (2, 2),
+}
+
+ENCODING_ORDERS: dict[str, tuple[str, ...]] = {
+    "DSK": ("Dgate", "Sgate", "Kgate"),
+    "SDK": ("Sgate", "Dgate", "Kgate"),
+}
+
+
+class Op(NamedTuple):
+    """One primitive gate: ``gate`` name, ``modes`` it acts on, ``params`` (scalars or batched)."""
+
+    gate: str
+    modes: tuple[int, ...]
+    params: tuple[Any, ...]
+
+
+def rectangular_mesh_pairs(wires: Sequence[int]) -> list[tuple[int, int]]:
+    """Beamsplitter wire pairs of PennyLane's rectangular (Clements) Interferometer, in order.
+
+    ``for m in range(M): for k, (w1, w2) in enumerate(pairs): if (m + k) % 2 != 1: BS on (w1, w2)``.
+    """
+    wires = list(wires)
+    pairs = []
+    for m in range(len(wires)):
+        for k, (w1, w2) in enumerate(zip(wires[:-1], wires[1:], strict=True)):
+            if (m + k) % 2 != 1:
+                pairs.append((w1, w2))
+    return pairs
+
+
+def interferometer_ops(theta, phi, varphi, wires: Sequence[int]) -> list[Op]:
+    """``qml.Interferometer(theta, phi, varphi, mesh='rectangular', beamsplitter='pennylane')``.
+
+    ``K = M(M-1)/2`` beamsplitters ``BSgate(theta[n], phi[n])`` on the mesh pairs, then
+    ``Rgate(varphi[i])`` on every wire. For one wire it is only the rotation.
+    """
+    ops = [
+        Op("BSgate", pair, (theta[n], phi[n]))
+        for n, pair in enumerate(rectangular_mesh_pairs(wires)) if len(wires) > 1
+    ]
+    ops += [Op("Rgate", (w,), (varphi[i],)) for i, w in enumerate(wires)]
+    return ops
+
+
+def cv_layer_ops(p: Mapping[str, Any], wires: Sequence[int]) -> list[Op]:
+    """One CV neural-network layer (Killoran et al. 2019; PennyLane ``CVNeuralNetLayers`` order).
+
+    ``U1(theta_1, phi_1, varphi_1) -> S(r, phi_r) -> U2(theta_2, phi_2, varphi_2) -> D(a, phi_a)
+    -> K(k)``; paper-spec §2.3. ``p`` holds one row of each PennyLane weight array.
+    """
+    ops = interferometer_ops(p["theta_1"], p["phi_1"], p["varphi_1"], wires)
+    ops += [Op("Sgate", (w,), (p["r"][i], p["phi_r"][i])) for i, w in enumerate(wires)]
+    ops += interferometer_ops(p["theta_2"], p["phi_2"], p["varphi_2"], wires)
+    ops += [Op("Dgate", (w,), (p["a"][i], p["phi_a"][i])) for i, w in enumerate(wires)]
+    ops += [Op("Kgate", (w,), (p["k"][i],)) for i, w in enumerate(wires)]
+    return ops
+
+
+def hybrid_encoding_ops(p: Mapping[str, Any], wires: Sequence[int], order: str = "DSK") -> list[Op]:
+    """The hybrid encoding block: per wire, in wire order, D(a, phi_a), S(r, phi_r), K(kappa).
+
+    ``order="DSK"`` is the reference ``HybridEncoding`` op; ``"SDK"`` is the paper's Methods and
+    the authors' code (paper-spec §2.2, A2). Each entry of ``p`` is indexed by wire position and
+    may carry a trailing batch axis (``p["a"][i]`` of shape ``(batch,)``).
+    """
+    if order not in ENCODING_ORDERS:
+        raise ValueError(f"encoding order {order!r} is not one of {sorted(ENCODING_ORDERS)}")
+    make = {
+        "Dgate": lambda i, w: Op("Dgate", (w,), (p["a"][i], p["phi_a"][i])),
+        "Sgate": lambda i, w: Op("Sgate", (w,), (p["r"][i], p["phi_r"][i])),
+        "Kgate": lambda i, w: Op("Kgate", (w,), (p["kappa"][i],)),
+    }
+    return [make[g](i, w) for i, w in enumerate(wires) for g in ENCODING_ORDERS[order]]
+
+
+def gate_operator(op: Op, cutoff: int, dtype) -> tuple[str, jax.Array]:
+    """The array of one op: ``("diag", d)``, ``("matrix", U)`` or ``("blocks", B)``."""
+    g, prm = op.gate, op.params
+    if g == "Dgate":
+        return "matrix", gates.displacement(prm[0], prm[1], cutoff=cutoff, dtype=dtype)
+    if g == "Sgate":
+        return "matrix", gates.squeezing(prm[0], prm[1], cutoff=cutoff, dtype=dtype)
+    if g == "Rgate":
+        return "diag", gates.rotation_diag(prm[0], cutoff=cutoff, dtype=dtype)
+    if g == "Kgate":
+        return "diag", gates.kerr_diag(prm[0], cutoff=cutoff, dtype=dtype)
+    if g == "BSgate":
+        return "blocks", gates.beamsplitter_blocks(prm[0], prm[1], cutoff=cutoff, dtype=dtype)
+    raise ValueError(f"unknown gate {g!r}; allowed: {sorted(PRIMITIVE_ARITY)}")
+
+
+Applier = Callable[[jax.Array, str, jax.Array, tuple[int, ...]], jax.Array]
+
+
+def apply_to_ket(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
+    """Apply a gate array to a ket ``(batch, D, ..., D)``; mode k lives on axis ``k + 1``."""
+    if kind == "diag":
+        return apply_diagonal(state, arr, axis=modes[0] + 1)
+    if kind == "matrix":
+        return apply_matrix(state, arr, axis=modes[0] + 1)
+    return apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
+
+
+def run_ops(
+    state: jax.Array,
+    ops: Iterable[Op],
+    cutoff: int,
+    dtype=gates.DEFAULT_DTYPE,
+    applier: Applier = apply_to_ket,
+) -> jax.Array:
+    """Apply primitive ops first to last. ``applier`` selects the state layout (ket or dm)."""
+    for op in ops:
+        kind, arr = gate_operator(op, cutoff, dtype)
+        state = applier(state, kind, arr, op.modes)
+    return state
+
+
+def vacuum(n_modes: int, cutoff: int, batch: int = 1, dtype=gates.DEFAULT_DTYPE) -> jax.Array:
+    """The vacuum ket ``|0...0>``, shape ``(batch,) + (cutoff,) * n_modes``."""
+    ket = jnp.zeros((batch,) + (cutoff,) * n_modes, dtype=dtype)
+    return ket.at[(slice(None),) + (0,) * n_modes].set(1.0)
+
+
+def product_ket(mode_kets: Sequence[jax.Array]) -> jax.Array:
+    """Tensor product of single-mode kets ``(batch, D)`` into ``(batch, D, ..., D)``."""
+    out = mode_kets[0]
+    for k in mode_kets[1:]:
+        out = out[..., None] * k.reshape(k.shape[:1] + (1,) * (out.ndim - 1) + k.shape[1:])
+    return out

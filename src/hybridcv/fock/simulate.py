@@ -1,0 +1,222 @@
+"""Public entry point: simulate a circuit written in the reference op format.
+
+``ops`` is the list format of the ``ops`` field of ``shared/reference/sf_fock_cases.json``:
+primitive gates ``{"gate": "Dgate", "params": [r, phi], "modes": [m]}`` and the three block ops
+``Interferometer``, ``CVNeuralNetLayer`` and ``HybridEncoding`` with dicts of parameter lists.
+Input is validated up front, so mistakes raise ``ValueError``/``TypeError`` naming the bad value,
+never a traceback from inside JAX. The circuit starts from the vacuum and runs
+op by op; every gate builder and contraction is jitted once per (cutoff, dtype).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hybridcv.fock import measure
+from hybridcv.fock.circuit import (
+    PRIMITIVE_ARITY,
+    Op,
+    cv_layer_ops,
+    hybrid_encoding_ops,
+    interferometer_ops,
+    run_ops,
+    vacuum,
+)
+from hybridcv.fock.validate import check_cutoff, check_dtype, check_positive_int
+
+BLOCK_KEYS: dict[str, dict[str, str]] = {
+    # block: {param name: "K" (M(M-1)/2 entries) or "M" (one per wire)}
+    "Interferometer": {"theta": "K", "phi": "K", "varphi": "M"},
+    "CVNeuralNetLayer": {
+        "theta_1": "K", "phi_1": "K", "varphi_1": "M", "r": "M", "phi_r": "M",
+        "theta_2": "K", "phi_2": "K", "varphi_2": "M", "a": "M", "phi_a": "M", "k": "M",
+    },
+    "HybridEncoding": {"a": "M", "phi_a": "M", "r": "M", "phi_r": "M", "kappa": "M"},
+}
+LOSS_GATE = "LossChannel"
+ALLOWED_GATES = sorted(PRIMITIVE_ARITY) + sorted(BLOCK_KEYS) + [LOSS_GATE]
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Outputs of :func:`simulate`. Moments are per mode and *not* divided by ``norm``.
+
+    ``ket``: ``(D,) * n_modes`` for pure states (``None`` once the state is mixed); ``dm``: the
+    density matrix in the interleaved order ``dm[n0, n0', n1, n1', ...]`` (``None`` for pure states).
+    """
+
+    ket: np.ndarray | None
+    norm: float
+    quad_x: np.ndarray
+    quad_p: np.ndarray
+    mean_photon: np.ndarray
+    quad_x_var: np.ndarray
+    quad_p_var: np.ndarray
+    photon_var: np.ndarray
+    dm: np.ndarray | None = None
+    purity: float | None = None
+
+    @property
+    def is_mixed(self) -> bool:
+        return self.dm is not None
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-friendly summary (no state arrays)."""
+        out = {
+            "is_mixed": self.is_mixed,
+            "norm": float(self.norm),
+            "quad_x": self.quad_x.tolist(),
+            "quad_p": self.quad_p.tolist(),
+            "mean_photon": self.mean_photon.tolist(),
+            "quad_x_var": self.quad_x_var.tolist(),
+            "quad_p_var": self.quad_p_var.tolist(),
+            "photon_var": self.photon_var.tolist(),
+        }
+        if self.purity is not None:
+            out["purity"] = float(self.purity)
+        return out
+
+
+def _check_modes(op_i: int, gate: str, modes: Any, n_modes: int, count: int | None) -> tuple:
+    where = f"op {op_i} ({gate})"
+    if not isinstance(modes, Sequence) or isinstance(modes, str):
+        raise TypeError(f"{where}: 'modes' must be a list of ints, got {modes!r}")
+    for m in modes:
+        if isinstance(m, bool) or not isinstance(m, (int, np.integer)):
+            raise TypeError(f"{where}: mode {m!r} is not an int")
+        if not 0 <= m < n_modes:
+            raise ValueError(f"{where}: mode {m} out of range; allowed 0..{n_modes - 1}")
+    if len(set(modes)) != len(modes):
+        raise ValueError(f"{where}: the same mode appears twice in modes={list(modes)}")
+    if count is not None and len(modes) != count:
+        raise ValueError(f"{where}: needs {count} mode(s), got modes={list(modes)}")
+    if count is None and len(modes) < 1:
+        raise ValueError(f"{where}: needs at least one wire, got modes={list(modes)}")
+    return tuple(int(m) for m in modes)
+
+
+def _check_values(where: str, name: str, values: Any, length: int) -> list[float]:
+    arr = np.asarray(values, dtype=object)
+    if arr.ndim != 1 or len(arr) != length:
+        raise ValueError(f"{where}: {name} needs {length} value(s), got {values!r}")
+    out = []
+    for v in arr:
+        if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
+            raise TypeError(f"{where}: {name} value {v!r} is not a real number")
+        if not math.isfinite(float(v)):
+            raise ValueError(f"{where}: {name} value {v!r} is not finite")
+        out.append(float(v))
+    return out
+
+
+def parse_ops(ops: Any, n_modes: int) -> list[tuple[str, tuple[int, ...], Any]]:
+    """Validate a reference-format op list; returns ``(gate, modes, params)`` per op.
+
+    ``params`` is a list of floats for primitives and a dict of float lists for blocks.
+    """
+    if not isinstance(ops, Sequence) or isinstance(ops, (str, bytes)):
+        raise TypeError(f"ops must be a list of op dicts, got {type(ops).__name__}")
+    parsed = []
+    for i, op in enumerate(ops):
+        if not isinstance(op, Mapping) or "gate" not in op:
+            raise TypeError(f"op {i} must be a dict with 'gate', 'params', 'modes'; got {op!r}")
+        gate = op["gate"]
+        if gate not in ALLOWED_GATES:
+            raise ValueError(f"op {i}: unknown gate {gate!r}; allowed: {', '.join(ALLOWED_GATES)}")
+        where = f"op {i} ({gate})"
+        if gate in PRIMITIVE_ARITY or gate == LOSS_GATE:
+            n_par, n_md = PRIMITIVE_ARITY.get(gate, (1, 1))
+            modes = _check_modes(i, gate, op.get("modes"), n_modes, n_md)
+            params = _check_values(where, "params", op.get("params"), n_par)
+            if gate == LOSS_GATE and not 0.0 <= params[0] <= 1.0:
+                raise ValueError(f"{where}: transmissivity T={params[0]!r} outside [0, 1]")
+        else:
+            modes = _check_modes(i, gate, op.get("modes"), n_modes, None)
+            prm = op.get("params")
+            spec = BLOCK_KEYS[gate]
+            if not isinstance(prm, Mapping) or set(prm) != set(spec):
+                got = sorted(prm) if isinstance(prm, Mapping) else prm
+                raise ValueError(f"{where}: params must be a dict with keys {sorted(spec)}, "
+                                 f"got {got!r}")
+            m = len(modes)
+            sizes = {"K": m * (m - 1) // 2, "M": m}
+            params = {k: _check_values(where, k, prm[k], sizes[spec[k]]) for k in spec}
+        parsed.append((gate, modes, params))
+    return parsed
+
+
+def expand(parsed: Sequence[tuple[str, tuple[int, ...], Any]], params: Sequence[Any]) -> list[Op]:
+    """Expand parsed ops (with ``params`` replaced by traced arrays) into primitive :class:`Op`."""
+    out: list[Op] = []
+    for (gate, modes, _), prm in zip(parsed, params, strict=True):
+        if gate == "Interferometer":
+            out += interferometer_ops(prm["theta"], prm["phi"], prm["varphi"], modes)
+        elif gate == "CVNeuralNetLayer":
+            out += cv_layer_ops(prm, modes)
+        elif gate == "HybridEncoding":
+            out += hybrid_encoding_ops(prm, modes, order="DSK")
+        else:
+            out.append(Op(gate, modes, tuple(prm)))
+    return out
+
+
+@functools.partial(jax.jit, static_argnames=("n_modes",))
+def _pure_outputs(ket: jax.Array, n_modes: int):
+    """Trace and per-mode moments of a batch-1 ket."""
+    moments = [
+        jnp.stack([f(ket, k)[0] for k in range(n_modes)])
+        for f in (measure.quad_x, measure.quad_p, measure.mean_photon,
+                  lambda s, k: measure.quad_variances(s, k)[0],
+                  lambda s, k: measure.quad_variances(s, k)[1],
+                  measure.photon_variance)
+    ]
+    return measure.trace(ket)[0], moments
+
+
+def _to_arrays(parsed, rdt) -> list:
+    out = []
+    for _, _, p in parsed:
+        if isinstance(p, dict):
+            out.append({k: jnp.asarray(v, dtype=rdt) for k, v in p.items()})
+        else:
+            out.append([jnp.asarray(v, dtype=rdt) for v in p])
+    return out
+
+
+def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64) -> SimulationResult:
+    """Simulate ``ops`` from the vacuum on ``n_modes`` modes with a per-mode Fock ``cutoff``.
+
+    Gates are the exact truncated matrix elements; the state is never renormalised. Returns the
+    final ket (or, when a ``LossChannel`` appears, the density matrix), its trace ``norm`` and per
+    mode ``quad_x``, ``quad_p`` (hbar = 2), ``mean_photon`` and the variances, none divided by the
+    trace (shared/reference/README.md). ``dtype``: ``complex64`` (default) or ``complex128``
+    (requires ``jax_enable_x64``).
+    """
+    n_modes = check_positive_int("n_modes", n_modes)
+    cutoff = check_cutoff(cutoff)
+    dtype = check_dtype(dtype)
+    parsed = parse_ops(ops, n_modes)
+    rdt = jnp.finfo(dtype).dtype
+    params = _to_arrays(parsed, rdt)
+    if any(g == LOSS_GATE for g, _, _ in parsed):
+        from hybridcv.fock.mixed import simulate_mixed
+
+        return simulate_mixed(parsed, params, n_modes, cutoff, dtype)
+    # Op by op: every gate builder and contraction is jitted per (cutoff, dtype), so a new
+    # circuit costs no fresh compilation of the whole graph.
+    ket = run_ops(vacuum(n_modes, cutoff, 1, dtype), expand(parsed, params), cutoff, dtype)
+    norm, moments = _pure_outputs(ket, n_modes)
+    ket = ket[0]
+    qx, qp, n_mean, vx, vp, vn = (np.asarray(m) for m in moments)
+    return SimulationResult(
+        ket=np.asarray(ket), norm=float(norm), quad_x=qx, quad_p=qp, mean_photon=n_mean,
+        quad_x_var=vx, quad_p_var=vp, photon_var=vn,
+    )

@@ -1,0 +1,1 @@
+"""Hybrid CV and classical network models, and their parameter counts."""
