@@ -36,7 +36,7 @@ def apply_matrix(state: jax.Array, u: jax.Array, axis: int) -> jax.Array:
 
 @functools.partial(jax.jit, static_argnames=("axis",))
 def apply_diagonal(state: jax.Array, d: jax.Array, axis: int) -> jax.Array:
-    """Multiply by a diagonal gate (rotation, Kerr) on one axis. ``d``: ``(D,)`` or ``(batch, D)``."""
+    """Multiply by a diagonal gate (rotation, Kerr) on one axis; ``d``: ``(D,)``, ``(batch, D)``."""
     shape = [1] * state.ndim
     shape[axis] = d.shape[-1]
     if d.ndim == 2:

@@ -45,51 +45,121 @@ def _prep(dtype, *params):
     return jnp.broadcast_arrays(*arrs) if len(arrs) > 1 else arrs
 
 
+def _phase_matrix(phi: jax.Array, cutoff: int, dtype, half: bool = False) -> jax.Array:
+    """``e^{i phi (m - n)}`` (or ``e^{i phi (m - n) / 2}``), shape ``(*batch, cutoff, cutoff)``.
+
+    ``R(phi) U(r, 0) R(-phi)`` has entries ``e^{i phi (m - n)} U[m, n]``: D(r, phi) and
+    S(r, phi) are real matrices of r dressed with these phases (for S with phi / 2, since
+    ``R(t) a^2 R(-t) = e^{-2it} a^2``). Built as an outer product of two phase vectors
+    (2D complex exponentials instead of D^2).
+    """
+    m = jnp.arange(cutoff, dtype=phi.dtype) * (0.5 if half else 1.0)
+    v = jnp.exp(1j * (phi[..., None] * m)).astype(dtype)
+    return v[..., :, None] * jnp.conj(v)[..., None, :]
+
+
+def _shift_down(col: jax.Array) -> jax.Array:
+    """``out[m] = col[m - 1]``, ``out[0] = 0`` along the last axis."""
+    return jnp.concatenate([jnp.zeros_like(col[..., :1]), col[..., :-1]], axis=-1)
+
+
+def _coherent_real(r: jax.Array, cutoff: int) -> jax.Array:
+    """``e^{-r^2/2} r^n / sqrt(n!)`` for real r, shape ``(*batch, cutoff)``."""
+    inv_sqrt = np.concatenate([[1.0], 1.0 / np.sqrt(np.arange(1, cutoff))])
+    factors = jnp.asarray(np.cumprod(inv_sqrt), r.dtype)
+    return jnp.exp(-0.5 * r**2)[..., None] * _powers(r, cutoff) * factors
+
+
 @_gate_jit
 def coherent_column(r, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
     """First column of D: the truncated coherent state ``<n|D(alpha)|0>``.
 
-    ``<n|alpha> = e^{-|alpha|^2/2} alpha^n / sqrt(n!)``; shape ``(*batch, cutoff)``.
+    ``<n|alpha> = e^{-|alpha|^2/2} alpha^n / sqrt(n!)``, ``alpha = r e^{i phi}``; shape
+    ``(*batch, cutoff)``.
     """
     r, phi = _prep(dtype, r, phi)
-    alpha = (r * jnp.exp(1j * phi.astype(dtype))).astype(dtype)
-    inv_sqrt = jnp.asarray(1.0 / np.sqrt(np.arange(1, cutoff)), dtype=dtype)
+    n = jnp.arange(cutoff, dtype=r.dtype)
+    return _coherent_real(r, cutoff).astype(dtype) * jnp.exp(1j * (phi[..., None] * n)).astype(
+        dtype)
 
-    def step(prev, c):
-        new = prev * alpha * c
+
+def _displacement_real(r: jax.Array, cutoff: int) -> jax.Array:
+    """``<m|D(r)|n>`` for real r by The Walrus recurrence, one column per ``lax.scan`` step::
+
+        D[m, 0] = r / sqrt(m) D[m-1, 0],   D[m, n] = (-r D[m, n-1] + sqrt(m) D[m-1, n-1]) / sqrt(n)
+    """
+    col0 = _coherent_real(r, cutoff)
+    if cutoff == 1:
+        return col0[..., None]
+    sqrt_m = jnp.asarray(np.sqrt(np.arange(cutoff)), r.dtype)
+    inv_sqrt_n = jnp.asarray(1.0 / np.sqrt(np.arange(1, cutoff)), r.dtype)
+    mr = -r[..., None]
+
+    def step(col, c):
+        new = c * (mr * col + sqrt_m * _shift_down(col))
         return new, new
 
-    first = jnp.exp(-0.5 * r**2).astype(dtype)
-    if cutoff == 1:
-        return first[..., None]
-    _, rest = lax.scan(step, first, inv_sqrt)
-    return jnp.concatenate([first[..., None], jnp.moveaxis(rest, 0, -1)], axis=-1)
+    _, cols = lax.scan(step, col0, inv_sqrt_n)
+    return jnp.concatenate([col0[..., :, None], jnp.moveaxis(cols, 0, -1)], axis=-1)
 
 
 @_gate_jit
 def displacement(r, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
     """Displacement matrix ``D[m, n] = <m|D(r e^{i phi})|n>``, shape ``(*batch, cutoff, cutoff)``.
 
-    The Walrus recurrence, one column at a time::
+    ``D(r e^{i phi}) = R(phi) D(r) R(-phi)``, so ``D[m, n] = e^{i phi (m - n)} D_r[m, n]`` with the
+    real matrix ``D_r`` of The Walrus recurrence (``alpha = r`` real)::
 
         D[m, 0] = alpha / sqrt(m) D[m-1, 0]
         D[m, n] = -alpha^* / sqrt(n) D[m, n-1] + sqrt(m / n) D[m-1, n-1]
     """
     r, phi = _prep(dtype, r, phi)
-    alpha = (r * jnp.exp(1j * phi.astype(dtype))).astype(dtype)
-    col0 = coherent_column(r, phi, cutoff, dtype)
+    return _displacement_real(r, cutoff).astype(dtype) * _phase_matrix(phi, cutoff, dtype)
+
+
+@_gate_jit
+def squeezed_vacuum(r, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
+    """First column of S: ``<m|S(r e^{i phi})|0>``, shape ``(*batch, cutoff)``.
+
+    Even m only: ``sqrt(sech r) (-e^{i phi} tanh r)^{m/2} sqrt((m-1)!!/m!!)``, built as the
+    product ``prod_{j<=m/2} (-t) sqrt((2j-1)/(2j))`` (The Walrus' first column).
+    """
+    r, phi = _prep(dtype, r, phi)
+    t = (jnp.tanh(r) * jnp.exp(1j * phi.astype(dtype))).astype(dtype)
+    coef0 = np.zeros(cutoff)
+    pow0 = np.zeros(cutoff, dtype=np.int32)
+    acc = 1.0
+    for m in range(0, cutoff, 2):
+        if m > 0:
+            acc *= np.sqrt((m - 1) / m)
+        coef0[m] = acc
+        pow0[m] = m // 2
+    tpows = _powers(-t, (cutoff - 1) // 2 + 1)  # (*batch, P)
+    col0 = jnp.take(tpows, jnp.asarray(pow0), axis=-1) * jnp.asarray(coef0, dtype=dtype)
+    return col0 * jnp.sqrt(1.0 / jnp.cosh(r)).astype(dtype)[..., None]
+
+
+def _squeezing_real(r: jax.Array, cutoff: int) -> jax.Array:
+    """``<m|S(r)|n>`` for real r (The Walrus recurrence, ``t = tanh r``, ``s = sech r``)::
+
+        S[m, n] = t sqrt((n-1)/n) S[m, n-2] + s sqrt(m/n) S[m-1, n-1]
+    """
+    col0 = jnp.real(squeezed_vacuum(r, jnp.zeros_like(r), cutoff,
+                                    jnp.result_type(r, jnp.complex64)))
     if cutoff == 1:
         return col0[..., None]
-    sqrt_m = jnp.asarray(np.sqrt(np.arange(cutoff)), dtype=dtype)
-    ns = jnp.asarray(1.0 / np.sqrt(np.arange(1, cutoff)), dtype=dtype)
-    mc = -jnp.conj(alpha)[..., None]
+    t = jnp.tanh(r)[..., None]
+    s = (1.0 / jnp.cosh(r))[..., None]
+    sqrt_m = jnp.asarray(np.sqrt(np.arange(cutoff)), r.dtype)
+    n = np.arange(1, cutoff)
+    consts = (jnp.asarray(np.sqrt((n - 1) / n), r.dtype), jnp.asarray(1.0 / np.sqrt(n), r.dtype))
 
-    def step(col, inv_sqrt_n):
-        shifted = jnp.concatenate([jnp.zeros_like(col[..., :1]), col[..., :-1]], axis=-1)
-        new = inv_sqrt_n * (mc * col + sqrt_m * shifted)
-        return new, new
+    def step(carry, c):
+        prev2, prev1 = carry
+        new = c[0] * t * prev2 + c[1] * s * sqrt_m * _shift_down(prev1)
+        return (prev1, new), new
 
-    _, cols = lax.scan(step, col0, ns)
+    _, cols = lax.scan(step, (jnp.zeros_like(col0), col0), consts)
     return jnp.concatenate([col0[..., :, None], jnp.moveaxis(cols, 0, -1)], axis=-1)
 
 
@@ -102,47 +172,11 @@ def squeezing(r, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
         S[0, 0] = sqrt(s),  S[m, 0] = -t sqrt((m-1)/m) S[m-2, 0]
         S[m, n] = t^* sqrt((n-1)/n) S[m, n-2] + s sqrt(m/n) S[m-1, n-1]
 
-    so for example ``<2|S|0> = -e^{i phi} tanh(r) sqrt(sech r) / sqrt 2``.
+    evaluated as ``e^{i phi (m - n)/2} S_r[m, n]`` with the real ``S_r`` (``S(z) = R(phi/2) S(r)
+    R(-phi/2)``); so for example ``<2|S|0> = -e^{i phi} tanh(r) sqrt(sech r) / sqrt 2``.
     """
     r, phi = _prep(dtype, r, phi)
-    t = (jnp.tanh(r) * jnp.exp(1j * phi.astype(dtype))).astype(dtype)
-    s = (1.0 / jnp.cosh(r)).astype(dtype)
-    m_idx = np.arange(cutoff)
-    sqrt_m = jnp.asarray(np.sqrt(m_idx), dtype=dtype)
-    # column 0: only even m, S[m,0] = prod_{j=1}^{m/2} (-t) sqrt((2j-1)/(2j)) * sqrt(s)
-    coef0 = np.zeros(cutoff)
-    pow0 = np.zeros(cutoff, dtype=np.int32)
-    acc = 1.0
-    for m in range(0, cutoff, 2):
-        if m > 0:
-            acc *= np.sqrt((m - 1) / m)
-        coef0[m] = acc
-        pow0[m] = m // 2
-    tpows = _powers(-t, (cutoff - 1) // 2 + 1)  # (*batch, P)
-    col0 = jnp.take(tpows, jnp.asarray(pow0), axis=-1) * jnp.asarray(coef0, dtype=dtype)
-    col0 = col0 * jnp.sqrt(s)[..., None]
-    if cutoff == 1:
-        return col0[..., None]
-    zero = jnp.zeros_like(col0)
-    tc = jnp.conj(t)[..., None]
-    sc = s[..., None]
-
-    def shift(col):
-        return jnp.concatenate([jnp.zeros_like(col[..., :1]), col[..., :-1]], axis=-1)
-
-    def step(carry, consts):
-        prev2, prev1 = carry
-        a, b = consts  # sqrt((n-1)/n), 1/sqrt(n)
-        new = a * tc * prev2 + b * sc * sqrt_m * shift(prev1)
-        return (prev1, new), new
-
-    n = np.arange(1, cutoff)
-    consts = (
-        jnp.asarray(np.sqrt((n - 1) / n), dtype=dtype),
-        jnp.asarray(1.0 / np.sqrt(n), dtype=dtype),
-    )
-    _, cols = lax.scan(step, (zero, col0), consts)
-    return jnp.concatenate([col0[..., :, None], jnp.moveaxis(cols, 0, -1)], axis=-1)
+    return _squeezing_real(r, cutoff).astype(dtype) * _phase_matrix(phi, cutoff, dtype, half=True)
 
 
 def _powers(z: jax.Array, n: int) -> jax.Array:
@@ -163,7 +197,7 @@ def rotation_diag(phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
 
 @_gate_jit
 def kerr_diag(kappa, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
-    """Diagonal of ``K(kappa) = exp(i kappa n^2)``: ``e^{i kappa n^2}``, shape ``(*batch, cutoff)``."""
+    """Diagonal of ``K(kappa) = exp(i kappa n^2)``, shape ``(*batch, cutoff)``."""
     (kappa,) = _prep(dtype, kappa)
     n2 = jnp.arange(cutoff, dtype=kappa.dtype) ** 2
     return jnp.exp(1j * (kappa[..., None] * n2).astype(dtype))
@@ -181,61 +215,52 @@ def kerr(kappa, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
     return d[..., :, None] * jnp.eye(cutoff, dtype=dtype)
 
 
+@functools.cache
+def _bs_eigenbasis(cutoff: int) -> tuple[np.ndarray, np.ndarray]:
+    """Exact spectral form of ``BS(theta, 0)`` on every photon-number block (float64, numpy).
+
+    On the block of total photon number N (basis ``|m, N-m>``, m = 0..N, untruncated) the
+    generator ``G = a_j a_k^dag - a_j^dag a_k`` is the real antisymmetric tridiagonal matrix
+    ``G[m-1, m] = sqrt(m (N-m+1))``, ``G[m+1, m] = -sqrt((m+1)(N-m))``. With the Hermitian
+    ``H = iG = V diag(lam) V^dag`` (``lam = N - 2l``): ``exp(theta G) = V e^{-i theta lam} V^dag``.
+    Returns ``V`` restricted to the rows kept by the cutoff, padded to ``(2D-1, D, 2D-1)``, and
+    ``lam`` padded to ``(2D-1, 2D-1)``.
+    """
+    n_tot = 2 * cutoff - 1
+    vpad = np.zeros((n_tot, cutoff, n_tot), dtype=np.complex128)
+    lam = np.zeros((n_tot, n_tot))
+    for n in range(n_tot):
+        m = np.arange(n)
+        g = np.zeros((n + 1, n + 1))
+        g[m, m + 1] = np.sqrt((m + 1) * (n - m))
+        g[m + 1, m] = -np.sqrt((m + 1) * (n - m))
+        w, v = np.linalg.eigh(1j * g)
+        rows = [k for k in range(n + 1) if k < cutoff and n - k < cutoff]
+        vpad[n, rows, : n + 1] = v[rows]
+        lam[n, : n + 1] = w
+    return vpad, lam
+
+
 @_gate_jit
 def beamsplitter_blocks(theta, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
     """Photon-number blocks of ``BS(theta, phi)``: ``B[N, m, p] = <m, N-m| BS |p, N-p>``.
 
     Shape ``(*batch, 2*cutoff - 1, cutoff, cutoff)``; entries whose second-mode index ``N-m`` or
-    ``N-p`` is outside ``[0, cutoff)`` are zero. BS conserves the total photon number N, so these
-    blocks hold every non-zero element of the truncated gate (cost ``O(cutoff^3)``, not
-    ``cutoff^4``). With ``t = cos theta`` and ``r = e^{i phi} sin theta`` the full
-    ``(N+1) x (N+1)`` blocks follow The Walrus recurrence, one N at a time::
+    ``N-p`` is outside ``[0, cutoff)`` are zero. BS conserves the total photon number N, so every
+    block of the untruncated operator is finite and exact, and these blocks hold every non-zero
+    element of the truncated gate (``O(D^3)`` numbers, not ``D^4``). With
+    ``BS(theta, phi) = R_k(phi) BS(theta, 0) R_k(-phi)``::
 
-        q = N - p >= 1:  Z_N[m, p] = (-r^* sqrt(m) Z_{N-1}[m-1, p] + t sqrt(N-m) Z_{N-1}[m, p]) / sqrt(q)
-        p = N:           Z_N[m, N] = ( t sqrt(m) Z_{N-1}[m-1, N-1] + r sqrt(N-m) Z_{N-1}[m, N-1]) / sqrt(N)
+        B[N, m, p] = e^{i phi (p - m)} sum_l V_N[m, l] e^{-i theta lam_l} V_N[p, l]^*
+
+    (:func:`_bs_eigenbasis`): no recurrence, and derivatives in theta and phi are elementwise.
     """
     theta, phi = _prep(dtype, theta, phi)
-    ct = jnp.cos(theta).astype(dtype)
-    st = (jnp.sin(theta) * jnp.exp(1j * phi.astype(dtype))).astype(dtype)
-    nmax = 2 * cutoff - 2
-    size = nmax + 1
-    batch = ct.shape
-    idx = np.arange(size)
-    sqrt_i = np.sqrt(idx)
-    z0 = jnp.zeros(batch + (size, size), dtype=dtype).at[..., 0, 0].set(1.0)
-    if nmax == 0:
-        return z0[..., None, :cutoff, :cutoff]
-    ctb, stb = ct[..., None, None], st[..., None, None]
-
-    def step(z, n):
-        # z: full block Z_{n-1} embedded in (size, size), zero outside [0, n-1]^2.
-        nf = n.astype(real_dtype(dtype))
-        sqrt_m = jnp.asarray(sqrt_i, dtype=dtype)[:, None]
-        sqrt_nm = jnp.sqrt(jnp.maximum(nf - jnp.asarray(idx, dtype=real_dtype(dtype)), 0.0))
-        sqrt_nm = sqrt_nm.astype(dtype)[:, None]
-        shifted = jnp.concatenate([jnp.zeros_like(z[..., :1, :]), z[..., :-1, :]], axis=-2)
-        q = nf - jnp.asarray(idx, dtype=real_dtype(dtype))
-        inv_sqrt_q = jnp.where(q > 0, 1.0 / jnp.sqrt(jnp.maximum(q, 1.0)), 0.0).astype(dtype)
-        cols_q = (-jnp.conj(stb) * sqrt_m * shifted + ctb * sqrt_nm * z) * inv_sqrt_q[None, :]
-        # the new column p = n, from column n-1 of Z_{n-1}
-        zl = jnp.take(z, n - 1, axis=-1)
-        sl = jnp.take(shifted, n - 1, axis=-1)
-        inv_sqrt_n = (1.0 / jnp.sqrt(nf)).astype(dtype)
-        coln = (ct[..., None] * sqrt_m[:, 0] * sl + st[..., None] * sqrt_nm[:, 0] * zl) * inv_sqrt_n
-        is_n = jnp.asarray(idx)[None, :] == n
-        new = jnp.where(is_n, coln[..., :, None], cols_q)
-        # rows m > n are zero by construction (sqrt(N-m) clipped, shift of zeros).
-        new = jnp.where(jnp.asarray(idx)[:, None] <= n, new, 0.0)
-        return new, new
-
-    _, blocks = lax.scan(step, z0, jnp.arange(1, size))
-    blocks = jnp.concatenate([z0[None], blocks], axis=0)  # (N, *batch, size, size)
-    blocks = jnp.moveaxis(blocks, 0, -3)[..., :cutoff, :cutoff]
-    # zero where the second mode's photon number N - m or N - p leaves [0, cutoff)
-    N = idx[:, None]
-    valid = (N - idx[None, :cutoff] >= 0) & (N - idx[None, :cutoff] < cutoff)  # (N, m)
-    mask = valid[:, :, None] & valid[:, None, :]
-    return jnp.where(jnp.asarray(mask), blocks, 0.0)
+    vpad, lam = _bs_eigenbasis(cutoff)
+    v = jnp.asarray(vpad, dtype)
+    eig = jnp.exp(-1j * (theta[..., None, None] * jnp.asarray(lam, theta.dtype)).astype(dtype))
+    blocks = jnp.einsum("Nml,...Nl,Npl->...Nmp", v, eig, jnp.conj(v))
+    return blocks * _phase_matrix(-phi, cutoff, dtype)[..., None, :, :]
 
 
 def beamsplitter(theta, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:

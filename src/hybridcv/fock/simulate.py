@@ -50,7 +50,7 @@ class SimulationResult:
     """Outputs of :func:`simulate`. Moments are per mode and *not* divided by ``norm``.
 
     ``ket``: ``(D,) * n_modes`` for pure states (``None`` once the state is mixed); ``dm``: the
-    density matrix in the interleaved order ``dm[n0, n0', n1, n1', ...]`` (``None`` for pure states).
+    density matrix in the interleaved order ``dm[n0, n0', n1, n1', ...]`` (``None`` if pure).
     """
 
     ket: np.ndarray | None

@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
+from hybridcv.fock.validate import check_positive_int as _check_positive_int
+
 __all__ = [
     "classical_parameter_count",
     "classical_widths",
@@ -22,15 +24,6 @@ __all__ = [
     "equivalent_classical_layer_size",
     "hybrid_parameter_count",
 ]
-
-
-def _check_positive_int(name: str, value: object) -> int:
-    """Return ``value`` if it is an ``int`` >= 1; raise ``TypeError``/``ValueError`` otherwise."""
-    if isinstance(value, bool) or not isinstance(value, int):
-        raise TypeError(f"{name} must be an int, got {type(value).__name__} {value!r}")
-    if value < 1:
-        raise ValueError(f"{name} must be >= 1, got {value}")
-    return value
 
 
 def _ceil_div(a: int, b: int) -> int:

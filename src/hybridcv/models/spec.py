@@ -1,0 +1,129 @@
+"""Frozen network specs: a network is data (a spec) plus a parameter pytree.
+
+Same spec + same seed = same result. Specs validate on construction, so bad values raise a
+``ValueError``/``TypeError`` naming the value and the allowed range before anything is traced.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from hybridcv.fock.circuit import ENCODING_ORDERS
+from hybridcv.fock.validate import check_positive_int
+from hybridcv.models.counting import classical_widths, count_parameters
+
+KINDS = ("hybrid", "classical")
+DTYPES = ("complex64", "complex128")
+
+
+@dataclass(frozen=True)
+class HybridSpec:
+    """The hybrid network of paper-spec §2: Dense(8 -> 5M) -> sigmoid scaling -> encoding ->
+    L CV layers -> <x> per mode -> Dense(M -> 4) -> softmax.
+
+    ``a_max=None`` means "run the trace-threshold search of §5" (:func:`hybridcv.models.amax`).
+    ``encoding_order``: ``"SDK"`` (Methods and code, default) or ``"DSK"`` (A2).
+    ``amplitude_init``: ``"uniform"`` on [0, a_max] (paper, A5) or ``"constant"`` a_max (code).
+    ``legacy_block_scaling`` reproduces the authors' block-scaling quirk (A4); off by default.
+    """
+
+    modes: int
+    layers: int
+    cutoff: int = 11
+    a_max: float | None = None
+    encoding_order: str = "SDK"
+    amplitude_init: str = "uniform"
+    legacy_block_scaling: bool = False
+    n_in: int = 8
+    n_out: int = 4
+    dtype: str = "complex64"
+    kind: str = field(default="hybrid", init=False)
+
+    def __post_init__(self) -> None:
+        check_positive_int("modes", self.modes)
+        check_positive_int("layers", self.layers)
+        check_positive_int("cutoff", self.cutoff, minimum=2)
+        check_positive_int("n_in", self.n_in)
+        check_positive_int("n_out", self.n_out)
+        if self.a_max is not None:
+            if isinstance(self.a_max, bool) or not isinstance(self.a_max, (int, float)):
+                raise TypeError(f"a_max must be a number or None, got {self.a_max!r}")
+            if not (math.isfinite(self.a_max) and self.a_max > 0):
+                raise ValueError(f"a_max must be a finite number > 0, got {self.a_max}")
+            object.__setattr__(self, "a_max", float(self.a_max))
+        if self.encoding_order not in ENCODING_ORDERS:
+            raise ValueError(f"encoding_order {self.encoding_order!r} not in "
+                             f"{sorted(ENCODING_ORDERS)}")
+        if self.amplitude_init not in ("uniform", "constant"):
+            raise ValueError(f"amplitude_init {self.amplitude_init!r} not in "
+                             "['constant', 'uniform']")
+        if self.dtype not in DTYPES:
+            raise ValueError(f"dtype {self.dtype!r} not in {list(DTYPES)}")
+
+    @property
+    def n_params(self) -> int:
+        return count_parameters("hybrid", self.modes, self.layers)
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class ClassicalSpec:
+    """The parameter-matched classical network of paper-spec §3 (widths from the authors'
+    layer-matching rule, quirks included). ``input_activation``: ``"relu"`` (paper text, A13)
+    or ``"linear"`` (the authors' code)."""
+
+    modes: int
+    layers: int
+    input_activation: str = "relu"
+    n_in: int = 8
+    n_out: int = 4
+    kind: str = field(default="classical", init=False)
+
+    def __post_init__(self) -> None:
+        check_positive_int("modes", self.modes)
+        check_positive_int("layers", self.layers)
+        check_positive_int("n_in", self.n_in)
+        check_positive_int("n_out", self.n_out)
+        if self.input_activation not in ("relu", "linear"):
+            raise ValueError(f"input_activation {self.input_activation!r} not in "
+                             "['linear', 'relu']")
+
+    @property
+    def widths(self) -> tuple[int, ...]:
+        return classical_widths(self.modes, self.layers, self.n_in, self.n_out)
+
+    @property
+    def n_params(self) -> int:
+        w = self.widths
+        return sum((a + 1) * b for a, b in zip(w[:-1], w[1:], strict=True))
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+Spec = HybridSpec | ClassicalSpec
+
+
+def make_spec(kind: str, **kwargs: Any) -> Spec:
+    """Build a spec by kind name (``"hybrid"`` or ``"classical"``), ignoring unrelated keys set to
+    None. Raises ``ValueError`` for an unknown kind."""
+    if kind not in KINDS:
+        raise ValueError(f"unknown kind {kind!r}; allowed: {', '.join(KINDS)}")
+    cls = HybridSpec if kind == "hybrid" else ClassicalSpec
+    fields = cls.__dataclass_fields__
+    unknown = [k for k, v in kwargs.items() if k not in fields and v is not None]
+    if unknown:
+        raise ValueError(f"{kind} networks take no option(s) {unknown}")
+    return cls(**{k: v for k, v in kwargs.items() if k in fields and k != "kind"
+                  and v is not None})
+
+
+def spec_from_dict(d: dict[str, Any]) -> Spec:
+    """Inverse of ``spec.to_dict()``."""
+    d = dict(d)
+    kind = d.pop("kind")
+    return make_spec(kind, **d)

@@ -1,0 +1,202 @@
+"""Training: pure loss and step, one epoch as a jit-compiled ``lax.scan``, seeds by ``vmap``.
+
+Paper-spec §4: Adam (lr 1e-3, Keras defaults beta = (0.9, 0.999), eps = 1e-7), batch 32 with
+the data reshuffled every epoch from the run's seed (700 samples -> 22 updates, the last one of 28
+samples), categorical cross-entropy, L1 (lambda = 0.01) on the CV-layer amplitudes r and a (§2.6),
+dense kernels and biases clipped to [-1, 1] after every update.
+
+The last partial batch is padded to full size with zero-weight samples, so every step has one
+static shape and the epoch is a single ``lax.scan``; the weighted mean equals the partial batch's
+mean exactly. Metrics per epoch come back as arrays:
+
+* ``train_loss``, ``train_acc``: the running mean over the epoch's batches (what Keras logs),
+  epoch 0 = the untrained network on the whole training set;
+* ``val_loss``, ``val_acc``: on the whole validation set after the epoch;
+* ``min_trace``: the smallest trace of any state seen in the epoch (truncation diagnostic).
+
+The losses are the cross-entropy only; the L1 term is added to the training objective.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from hybridcv.fock.validate import check_positive_int
+from hybridcv.models.network import clip_params, forward, init_params, l1_amplitudes
+from hybridcv.models.spec import Spec
+
+EPS_PROB = 1e-7  # Keras clips probabilities to [eps, 1 - eps] inside the cross-entropy
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Training settings (paper-spec §4; all configurable)."""
+
+    epochs: int = 200
+    batch_size: int = 32
+    learning_rate: float = 1e-3
+    l1: float = 0.01
+    adam_eps: float = 1e-7
+
+    def __post_init__(self) -> None:
+        check_positive_int("epochs", self.epochs)
+        check_positive_int("batch_size", self.batch_size)
+        for name in ("learning_rate", "adam_eps"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+        if not (isinstance(self.l1, (int, float)) and math.isfinite(self.l1) and self.l1 >= 0):
+            raise ValueError(f"l1 must be a finite number >= 0, got {self.l1!r}")
+
+    def to_dict(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+class Data(NamedTuple):
+    x_train: jax.Array
+    y_train: jax.Array
+    x_val: jax.Array
+    y_val: jax.Array
+
+
+class RunState(NamedTuple):
+    params: Any
+    opt_state: Any
+    key: jax.Array
+
+
+class EpochMetrics(NamedTuple):
+    train_loss: jax.Array
+    train_acc: jax.Array
+    val_loss: jax.Array
+    val_acc: jax.Array
+    min_trace: jax.Array
+
+
+def cross_entropy(probs: jax.Array, labels: jax.Array) -> jax.Array:
+    """Per-sample categorical cross-entropy ``-log p[label]`` (probabilities clipped to
+    [1e-7, 1 - 1e-7] as Keras does)."""
+    p = jnp.clip(probs, EPS_PROB, 1.0 - EPS_PROB)
+    return -jnp.log(jnp.take_along_axis(p, labels[:, None], axis=1)[:, 0])
+
+
+def make_optimizer(config: TrainConfig) -> optax.GradientTransformation:
+    return optax.adam(config.learning_rate, b1=0.9, b2=0.999, eps=config.adam_eps)
+
+
+class Trainer:
+    """Compiled training of one spec: ``init`` a run state from a seed, run ``epoch``\\ s.
+
+    ``a_max`` is the resolved encoding amplitude bound of a hybrid spec (ignored for classical
+    ones). ``param_noise(key, params) -> params`` optionally perturbs the parameters used for the
+    forward pass at every step (noise-aware training); ``forward_fn`` overrides the model's
+    forward pass (for example a lossy or finite-shot readout).
+    """
+
+    def __init__(self, spec: Spec, config: TrainConfig, data: Data, a_max: float | None = None,
+                 param_noise: Callable | None = None, forward_fn: Callable | None = None):
+        self.spec, self.config, self.data, self.a_max = spec, config, data, a_max
+        self.optimizer = make_optimizer(config)
+        self.param_noise = param_noise
+        self._forward = forward_fn or (lambda p, x, key: forward(spec, p, x, a_max))
+        n = int(data.x_train.shape[0])
+        self.n_steps = -(-n // config.batch_size)
+        self._epoch = jax.jit(jax.vmap(self._epoch_one))
+        self._evaluate = jax.jit(jax.vmap(self._evaluate_one))
+
+    # ---- pure pieces -------------------------------------------------------------------
+    def init_one(self, seed_key: jax.Array) -> RunState:
+        k_init, k_data = jax.random.split(seed_key)
+        params = init_params(self.spec, k_init, self.a_max)
+        return RunState(params, self.optimizer.init(params), k_data)
+
+    def loss(self, params, x, y, w, key) -> tuple[jax.Array, tuple[jax.Array, jax.Array]]:
+        """Weighted mean cross-entropy + l1 * (sum|r| + sum|a|); aux: per-sample ce, hit, trace."""
+        used = params if self.param_noise is None else self.param_noise(key, params)
+        out = self._forward(used, x, key)
+        ce = cross_entropy(out.probs, y)
+        obj = jnp.sum(w * ce) / jnp.sum(w) + self.config.l1 * l1_amplitudes(params)
+        hit = (jnp.argmax(out.probs, axis=-1) == y).astype(ce.dtype)
+        return obj, (ce, hit, out.trace)
+
+    def _step(self, carry, batch):
+        params, opt_state, key = carry
+        idx, w = batch
+        key, sub = jax.random.split(key)
+        x, y = self.data.x_train[idx], self.data.y_train[idx]
+        (_, (ce, hit, tr)), grads = jax.value_and_grad(self.loss, has_aux=True)(
+            params, x, y, w, sub)
+        updates, opt_state = self.optimizer.update(grads, opt_state, params)
+        params = clip_params(optax.apply_updates(params, updates))
+        stats = (jnp.sum(w * ce), jnp.sum(w * hit), jnp.min(jnp.where(w > 0, tr, jnp.inf)))
+        return (params, opt_state, key), stats
+
+    def _batches(self, key) -> tuple[jax.Array, jax.Array]:
+        n, bs = self.data.x_train.shape[0], self.config.batch_size
+        perm = jax.random.permutation(key, n)
+        pad = self.n_steps * bs - n
+        idx = jnp.concatenate([perm, jnp.zeros((pad,), perm.dtype)])
+        w = jnp.concatenate([jnp.ones((n,)), jnp.zeros((pad,))]).astype(self.data.x_train.dtype)
+        return idx.reshape(self.n_steps, bs), w.reshape(self.n_steps, bs)
+
+    def _eval_set(self, params, x, y) -> tuple[jax.Array, jax.Array, jax.Array]:
+        out = self._forward(params, x, jax.random.PRNGKey(0))
+        ce = cross_entropy(out.probs, y)
+        acc = jnp.mean((jnp.argmax(out.probs, -1) == y).astype(ce.dtype))
+        return jnp.mean(ce), acc, jnp.min(out.trace)
+
+    def _epoch_one(self, state: RunState) -> tuple[RunState, EpochMetrics]:
+        key, k_perm = jax.random.split(state.key)
+        idx, w = self._batches(k_perm)
+        (params, opt_state, key), (ce_sum, hit_sum, tr_min) = jax.lax.scan(
+            self._step, (state.params, state.opt_state, key), (idx, w))
+        n = self.data.x_train.shape[0]
+        vl, va, vt = self._eval_set(params, self.data.x_val, self.data.y_val)
+        metrics = EpochMetrics(jnp.sum(ce_sum) / n, jnp.sum(hit_sum) / n, vl, va,
+                               jnp.minimum(jnp.min(tr_min), vt))
+        return RunState(params, opt_state, key), metrics
+
+    def _evaluate_one(self, state: RunState) -> EpochMetrics:
+        tl, ta, tt = self._eval_set(state.params, self.data.x_train, self.data.y_train)
+        vl, va, vt = self._eval_set(state.params, self.data.x_val, self.data.y_val)
+        return EpochMetrics(tl, ta, vl, va, jnp.minimum(tt, vt))
+
+    # ---- driving an ensemble -----------------------------------------------------------
+    def init(self, seeds: list[int]) -> RunState:
+        keys = jnp.stack([jax.random.PRNGKey(int(s)) for s in seeds])
+        return jax.vmap(self.init_one)(keys)
+
+    def evaluate(self, state: RunState) -> EpochMetrics:
+        """Metrics of every seed's current parameters on the full train and validation sets."""
+        return self._evaluate(state)
+
+    def epoch(self, state: RunState) -> tuple[RunState, EpochMetrics]:
+        """One compiled epoch for every seed of the ensemble at once."""
+        return self._epoch(state)
+
+
+def train_ensemble(spec: Spec, config: TrainConfig, data: Data, seeds: list[int],
+                   a_max: float | None = None, progress: Callable | None = None,
+                   **trainer_kwargs) -> tuple[RunState, dict[str, np.ndarray]]:
+    """Train one vmapped program over ``seeds``; metrics are arrays of shape
+    ``(n_seeds, epochs + 1)`` (index 0 = untrained). ``progress(epoch, metrics)`` is called
+    after each epoch with that epoch's metrics (numpy, one value per seed)."""
+    trainer = Trainer(spec, config, data, a_max, **trainer_kwargs)
+    state = trainer.init(list(seeds))
+    history = [trainer.evaluate(state)]
+    for ep in range(1, config.epochs + 1):
+        state, m = trainer.epoch(state)
+        history.append(m)
+        if progress is not None:
+            progress(ep, EpochMetrics(*(np.asarray(v) for v in m)))
+    stacked = {f: np.stack([np.asarray(getattr(h, f)) for h in history], axis=1)
+               for f in EpochMetrics._fields}
+    return state, stacked
