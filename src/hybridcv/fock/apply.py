@@ -18,12 +18,23 @@ import jax.numpy as jnp
 import numpy as np
 
 
+def _match_batch(state: jax.Array, gate: jax.Array, batched_ndim: int) -> jax.Array:
+    """Broadcast a batch-1 state against a per-sample gate; other mismatches are errors."""
+    if gate.ndim == batched_ndim and state.shape[0] != gate.shape[0]:
+        if state.shape[0] != 1:
+            raise ValueError(f"gate batch {gate.shape[0]} does not match state batch "
+                             f"{state.shape[0]}")
+        state = jnp.broadcast_to(state, (gate.shape[0],) + state.shape[1:])
+    return state
+
+
 @functools.partial(jax.jit, static_argnames=("axis",))
 def apply_matrix(state: jax.Array, u: jax.Array, axis: int) -> jax.Array:
     """``psi'[..., m, ...] = sum_n U[m, n] psi[..., n, ...]`` on one array axis.
 
     ``u``: ``(D, D)`` or ``(batch, D, D)`` with ``batch == state.shape[0]``.
     """
+    state = _match_batch(state, u, 3)
     s = jnp.moveaxis(state, axis, -1)
     if u.ndim == 2:
         out = s @ u.T
@@ -69,6 +80,7 @@ def apply_two_mode_blocks(state: jax.Array, blocks: jax.Array, axes: tuple[int, 
     mode on ``axes[0]`` and its second on ``axes[1]`` (any order). ``blocks``: ``(2D-1, D, D)`` or
     ``(batch, 2D-1, D, D)``. Cost ``O(D^3)`` per pair instead of ``O(D^4)`` for the dense tensor.
     """
+    state = _match_batch(state, blocks, 4)
     j, k = axes
     d = state.shape[j]
     s = jnp.moveaxis(state, (j, k), (-2, -1))

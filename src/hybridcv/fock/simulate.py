@@ -109,6 +109,8 @@ def _check_values(where: str, name: str, values: Any, length: int) -> list[float
         raise ValueError(f"{where}: {name} needs {length} value(s), got {values!r}")
     out = []
     for v in arr:
+        if hasattr(v, "ndim") and getattr(v, "ndim", 1) == 0 and not isinstance(v, bool):
+            v = np.asarray(v).item()  # 0-d numpy / JAX arrays
         if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating)):
             raise TypeError(f"{where}: {name} value {v!r} is not a real number")
         if not math.isfinite(float(v)):

@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv.fock import gates, measure
-from hybridcv.fock.circuit import apply_to_ket, cv_layer_ops, product_ket, run_ops
+from hybridcv.fock.circuit import apply_cv_layer, apply_to_ket, product_ket
 from hybridcv.models.dense import init_dense
 from hybridcv.models.spec import HybridSpec
 
@@ -120,7 +120,7 @@ def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, applier=apply_to_ket
     wires = tuple(range(spec.modes))
     for layer in range(spec.layers):
         p = {n: cv[n][layer] for n in CV_NAMES}
-        state = run_ops(state, cv_layer_ops(p, wires), spec.cutoff, spec.dtype, applier)
+        state = apply_cv_layer(state, p, wires, spec.cutoff, spec.dtype, applier)
         if after_layer is not None:
             state = after_layer(state)
     return state

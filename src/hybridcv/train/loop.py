@@ -9,8 +9,8 @@ The last partial batch is padded to full size with zero-weight samples, so every
 static shape and the epoch is a single ``lax.scan``; the weighted mean equals the partial batch's
 mean exactly. Metrics per epoch come back as arrays:
 
-* ``train_loss``, ``train_acc``: the running mean over the epoch's batches (what Keras logs),
-  epoch 0 = the untrained network on the whole training set;
+* ``train_loss``, ``train_acc``: the mean over the epoch's batches (what Keras logs); epoch 0
+  = the untrained network on the whole training set (the epoch program run without updates);
 * ``val_loss``, ``val_acc``: on the whole validation set after the epoch;
 * ``min_trace``: the smallest trace of any state seen in the epoch (truncation diagnostic).
 
@@ -109,8 +109,7 @@ class Trainer:
         self._forward = forward_fn or (lambda p, x, key: forward(spec, p, x, a_max))
         n = int(data.x_train.shape[0])
         self.n_steps = -(-n // config.batch_size)
-        self._epoch = jax.jit(jax.vmap(self._epoch_one))
-        self._evaluate = jax.jit(jax.vmap(self._evaluate_one))
+        self._epoch = jax.jit(jax.vmap(self._epoch_one, in_axes=(0, None)))
 
     # ---- pure pieces -------------------------------------------------------------------
     def init_one(self, seed_key: jax.Array) -> RunState:
@@ -127,15 +126,18 @@ class Trainer:
         hit = (jnp.argmax(out.probs, axis=-1) == y).astype(ce.dtype)
         return obj, (ce, hit, out.trace)
 
-    def _step(self, carry, batch):
+    def _step(self, carry, batch, update: jax.Array):
         params, opt_state, key = carry
         idx, w = batch
         key, sub = jax.random.split(key)
         x, y = self.data.x_train[idx], self.data.y_train[idx]
         (_, (ce, hit, tr)), grads = jax.value_and_grad(self.loss, has_aux=True)(
             params, x, y, w, sub)
-        updates, opt_state = self.optimizer.update(grads, opt_state, params)
-        params = clip_params(optax.apply_updates(params, updates))
+        updates, new_opt = self.optimizer.update(grads, opt_state, params)
+        new_params = clip_params(optax.apply_updates(params, updates))
+        # ``update=False`` evaluates the untrained network with the same compiled program
+        params, opt_state = jax.tree_util.tree_map(
+            lambda a, b: jnp.where(update, a, b), (new_params, new_opt), (params, opt_state))
         stats = (jnp.sum(w * ce), jnp.sum(w * hit), jnp.min(jnp.where(w > 0, tr, jnp.inf)))
         return (params, opt_state, key), stats
 
@@ -153,21 +155,17 @@ class Trainer:
         acc = jnp.mean((jnp.argmax(out.probs, -1) == y).astype(ce.dtype))
         return jnp.mean(ce), acc, jnp.min(out.trace)
 
-    def _epoch_one(self, state: RunState) -> tuple[RunState, EpochMetrics]:
+    def _epoch_one(self, state: RunState, update: jax.Array) -> tuple[RunState, EpochMetrics]:
         key, k_perm = jax.random.split(state.key)
         idx, w = self._batches(k_perm)
         (params, opt_state, key), (ce_sum, hit_sum, tr_min) = jax.lax.scan(
-            self._step, (state.params, state.opt_state, key), (idx, w))
+            lambda c, b: self._step(c, b, update), (state.params, state.opt_state, key), (idx, w))
         n = self.data.x_train.shape[0]
         vl, va, vt = self._eval_set(params, self.data.x_val, self.data.y_val)
         metrics = EpochMetrics(jnp.sum(ce_sum) / n, jnp.sum(hit_sum) / n, vl, va,
                                jnp.minimum(jnp.min(tr_min), vt))
+        key = jnp.where(update, key, state.key)
         return RunState(params, opt_state, key), metrics
-
-    def _evaluate_one(self, state: RunState) -> EpochMetrics:
-        tl, ta, tt = self._eval_set(state.params, self.data.x_train, self.data.y_train)
-        vl, va, vt = self._eval_set(state.params, self.data.x_val, self.data.y_val)
-        return EpochMetrics(tl, ta, vl, va, jnp.minimum(tt, vt))
 
     # ---- driving an ensemble -----------------------------------------------------------
     def init(self, seeds: list[int]) -> RunState:
@@ -175,22 +173,26 @@ class Trainer:
         return jax.vmap(self.init_one)(keys)
 
     def evaluate(self, state: RunState) -> EpochMetrics:
-        """Metrics of every seed's current parameters on the full train and validation sets."""
-        return self._evaluate(state)
+        """Metrics of every seed's current parameters (whole training and validation sets),
+        from the epoch program run without updates (no second compilation)."""
+        return self._epoch(state, jnp.asarray(False))[1]
 
     def epoch(self, state: RunState) -> tuple[RunState, EpochMetrics]:
         """One compiled epoch for every seed of the ensemble at once."""
-        return self._epoch(state)
+        return self._epoch(state, jnp.asarray(True))
 
 
 def train_ensemble(spec: Spec, config: TrainConfig, data: Data, seeds: list[int],
                    a_max: float | None = None, progress: Callable | None = None,
-                   **trainer_kwargs) -> tuple[RunState, dict[str, np.ndarray]]:
-    """Train one vmapped program over ``seeds``; metrics are arrays of shape
-    ``(n_seeds, epochs + 1)`` (index 0 = untrained). ``progress(epoch, metrics)`` is called
-    after each epoch with that epoch's metrics (numpy, one value per seed)."""
+                   **trainer_kwargs) -> tuple[Any, RunState, dict[str, np.ndarray]]:
+    """Train one vmapped program over ``seeds``.
+
+    Returns the initial parameters, the final run state and the metrics, arrays of shape
+    ``(n_seeds, epochs + 1)`` (index 0 = untrained). ``progress(epoch, metrics)`` is called after
+    each epoch with that epoch's metrics (numpy, one value per seed)."""
     trainer = Trainer(spec, config, data, a_max, **trainer_kwargs)
     state = trainer.init(list(seeds))
+    initial_params = state.params
     history = [trainer.evaluate(state)]
     for ep in range(1, config.epochs + 1):
         state, m = trainer.epoch(state)
@@ -199,4 +201,4 @@ def train_ensemble(spec: Spec, config: TrainConfig, data: Data, seeds: list[int]
             progress(ep, EpochMetrics(*(np.asarray(v) for v in m)))
     stacked = {f: np.stack([np.asarray(getattr(h, f)) for h in history], axis=1)
                for f in EpochMetrics._fields}
-    return state, stacked
+    return initial_params, state, stacked

@@ -1,0 +1,105 @@
+"""The ``hybridcv`` command: argparse with one subcommand per ``hybridcv.cli.<name>_cmd`` module.
+
+Each command module exposes ``register(subparsers)``, which adds its subparser and sets
+``func=run`` with ``run(args) -> int``. Command modules import nothing heavy at top level (JAX is
+imported inside ``run``), so building the parser for ``--help`` stays fast.
+
+Exit codes: 0 success; 2 bad input (argparse usage errors, and ``ValueError``/``TypeError``/
+``OSError``/``json.JSONDecodeError`` raised by a command, reported as one line
+``hybridcv: error: <message>`` on stderr, without a traceback); 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from collections.abc import Sequence
+
+from hybridcv import __version__
+
+PROG = "hybridcv"
+
+#: Command modules under ``hybridcv.cli``, in the order ``--help`` lists them.
+COMMANDS: list[str] = ["simulate_cmd"]
+
+#: Errors that mean "bad input": one line on stderr and exit code 2. ``FileNotFoundError`` is an
+#: ``OSError`` and ``json.JSONDecodeError`` a ``ValueError``; they are listed for the reader.
+EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
+    ValueError, TypeError, FileNotFoundError, OSError, json.JSONDecodeError,
+)
+
+EXIT_OK = 0
+EXIT_USAGE = 2
+EXIT_INTERRUPTED = 130
+
+DESCRIPTION = """\
+hybridcv: exact, differentiable Fock-basis simulation of continuous-variable (photonic) circuits
+in JAX, and the hybrid quantum-classical networks built on it.
+
+Run "hybridcv COMMAND --help" for the options and input format of one command."""
+
+EPILOG = """\
+examples:
+  hybridcv simulate example                      # the circuit shipped with hybridcv
+  hybridcv simulate circuit.json --modes 2 --cutoff 10 --dtype complex128
+
+exit status: 0 success, 2 bad input (the message names the bad value), 130 interrupted."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The top-level parser with every command in :data:`COMMANDS` registered."""
+    parser = argparse.ArgumentParser(
+        prog=PROG,
+        description=DESCRIPTION,
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(
+        dest="command", metavar="COMMAND", title="commands", required=True
+    )
+    for name in COMMANDS:
+        module = importlib.import_module(f"hybridcv.cli.{name}")
+        module.register(subparsers)
+    return parser
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text or type(exc).__name__
+
+
+def _exit_code(code: object) -> int:
+    """``SystemExit.code`` as an int (``None`` is success, a message is failure)."""
+    if code is None:
+        return EXIT_OK
+    if isinstance(code, int):
+        return code
+    print(code, file=sys.stderr)
+    return 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run ``hybridcv`` with ``argv`` (default ``sys.argv[1:]``); returns the exit code.
+
+    The console script calls ``sys.exit(main())``; ``python -m hybridcv`` does the same.
+    """
+    parser = build_parser()
+    try:
+        args = parser.parse_args(None if argv is None else list(argv))
+    except SystemExit as exc:  # --help, --version and usage errors (code 2)
+        return _exit_code(exc.code)
+    try:
+        return int(args.func(args))
+    except EXPECTED_ERRORS as exc:
+        print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_USAGE
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
