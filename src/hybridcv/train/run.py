@@ -67,12 +67,13 @@ def _seed_slice(tree: Any, i: int) -> Any:
 
 def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
                   data: Data | None = None, a_max: float | None = None,
-                  progress: Callable | None = None, extra: dict | None = None,
+                  progress: Callable | None = None, options: dict | None = None,
                   **trainer_kwargs) -> list[dict]:
     """Train ``seeds`` of ``spec`` as one vmapped ensemble; one record per seed.
 
     ``progress(epoch, metrics)`` is called after every epoch (see :func:`train_ensemble`).
-    ``extra`` is merged into every record (for example the options of a beyond-the-paper run).
+    ``options`` (for example the loss, shots or noise-aware settings of a beyond-the-paper run) is
+    stored in every record and enters its run id.
     """
     if not seeds:
         raise ValueError("need at least one seed")
@@ -95,8 +96,11 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
         "wall_time_s": wall / len(seeds),
         "device": device_name(),
         "versions": versions(),
-        **(extra or {}),
     }
+    if options:
+        common["options"] = dict(options)
+    from hybridcv.sweep.store import record_run_id
+
     records = []
     for i, seed in enumerate(seeds):
         m = {k: v[i].astype(float).tolist() for k, v in metrics.items()}
@@ -113,4 +117,5 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
             "initial_params": tree_to_lists(_seed_slice(initial_params, i)),
             "params": tree_to_lists(_seed_slice(state.params, i)),
         })
+        records[-1]["run_id"] = record_run_id(records[-1])
     return records
