@@ -22,7 +22,7 @@ from hybridcv import __version__
 PROG = "hybridcv"
 
 #: Command modules under ``hybridcv.cli``, in the order ``--help`` lists them.
-COMMANDS: list[str] = ["simulate_cmd"]
+COMMANDS: list[str] = ["compare_cmd", "train_cmd", "amax_cmd", "simulate_cmd"]
 
 #: Errors that mean "bad input": one line on stderr and exit code 2. ``FileNotFoundError`` is an
 #: ``OSError`` and ``json.JSONDecodeError`` a ``ValueError``; they are listed for the reader.
@@ -42,6 +42,8 @@ Run "hybridcv COMMAND --help" for the options and input format of one command.""
 
 EPILOG = """\
 examples:
+  hybridcv compare                               # the paper's A-vs-B comparison (main job)
+  hybridcv train --kind hybrid --modes 2 --layers 1 --cutoff 11 --seeds 10 --out runs/A
   hybridcv simulate example                      # the circuit shipped with hybridcv
   hybridcv simulate circuit.json --modes 2 --cutoff 10 --dtype complex128
 
