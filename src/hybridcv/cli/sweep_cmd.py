@@ -1,0 +1,250 @@
+"""``hybridcv sweep``: run a study (many sizes x seeds), show its status, collect its table.
+
+A thin wrapper around :mod:`hybridcv.sweep` (study files, executors, results). Nothing heavy is
+imported at top level.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+NAME = "sweep"
+
+DESCRIPTION = """\
+Run a study -- every network size of a grid, several seeds each -- and keep its results in a
+study folder: one small JSON record per finished run (runs/<run_id>.json, written atomically),
+a manifest (study.json) and, for failed tasks, errors/<task>.json. Running a study again skips
+finished runs, so an interrupted study (Ctrl-C, a lost job, even kill -9) resumes where it
+stopped, with no run lost or duplicated."""
+
+EPILOG = """\
+study files (TOML; the packaged ones can be named: paper, smoke):
+  name = "mystudy"               # default: the file name
+  output = "studies/mystudy"     # relative to the working directory; --output overrides
+  chunk_size = 10                # seeds per task: one task = one size x a chunk of seeds,
+                                 # trained as one vmapped ensemble
+  [train]                        # epochs, batch_size, learning_rate, l1, adam_eps
+  epochs = 200
+  [[group]]                      # a grid: modes x layers (x cutoffs), repeatable
+  kind = "hybrid"                # or "classical" (no cutoffs)
+  modes = [2, 3]
+  layers = [1, 2, 3]
+  cutoffs = [5, 8, 11]
+  seeds = 10                     # seeds 0..9, or an explicit list [0, 5, 7]
+  # optional spec keys: hybrid a_max, encoding_order, amplitude_init, legacy_block_scaling,
+  # dtype; classical input_activation
+
+executors (all write into the same study folder, which workers must see):
+  (default)                 in this process, one task after another
+  --workers N               a Dask LocalCluster of N processes, one thread each
+  --scheduler tcp://H:P     an existing Dask cluster (or --scheduler-file F)
+  --slurm                   SLURM jobs through dask-jobqueue: --workers jobs, each with
+                            --cores, --memory, --gpus, --walltime, on --queue / --account
+  --shard i/N               only the i-th of N deterministic slices (0 <= i < N), for plain
+                            job arrays; combine with any executor
+
+examples:
+  hybridcv sweep run smoke --output /tmp/smoke         # 6 tiny networks, ~30 s
+  hybridcv sweep run paper --dry-run                   # what the paper's study would train
+  hybridcv sweep run paper --workers 2
+  hybridcv sweep run paper --slurm --workers 20 --queue gpu --gpus 1 --print-job-script
+  sbatch --array=0-9 --wrap 'hybridcv sweep run paper --shard $SLURM_ARRAY_TASK_ID/10'
+  hybridcv sweep status studies/paper
+  hybridcv sweep collect studies/paper                 # results.parquet + results.csv
+
+exit status: 0 success, 1 some tasks failed (see 'sweep status'), 2 bad input,
+130 interrupted (finished runs are kept)."""
+
+
+def register(subparsers: Any) -> argparse.ArgumentParser:
+    """Add the ``sweep`` subparser (``run``, ``status``, ``collect``) and set ``func``."""
+    p = subparsers.add_parser(
+        NAME, help="run a study of many networks, show its status, collect its table",
+        description=DESCRIPTION, epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="sweep_command", metavar="ACTION", required=True)
+
+    r = sub.add_parser("run", help="run or resume a study",
+                       description="Run or resume a study (see 'hybridcv sweep --help').",
+                       epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    r.add_argument("study", metavar="STUDY",
+                   help="study TOML file, or the name of a packaged study (paper, smoke)")
+    r.add_argument("--output", "-o", metavar="DIR",
+                   help="study folder (default: the file's 'output')")
+    g = r.add_argument_group("executors")
+    g.add_argument("--workers", "-w", type=int, metavar="N",
+                   help="Dask LocalCluster of N worker processes (with --slurm: N jobs)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="join a running Dask scheduler (tcp://host:port)")
+    g.add_argument("--scheduler-file", metavar="FILE",
+                   help="join the Dask scheduler described by FILE")
+    g.add_argument("--shard", metavar="i/N",
+                   help="run only the i-th (0-based) of N deterministic slices of the tasks")
+    s = r.add_argument_group("SLURM (dask-jobqueue)")
+    s.add_argument("--slurm", action="store_true", help="run the workers as SLURM jobs")
+    s.add_argument("--queue", metavar="PARTITION", help="SLURM partition")
+    s.add_argument("--account", metavar="ACCOUNT", help="SLURM account")
+    s.add_argument("--walltime", default="04:00:00", metavar="HH:MM:SS",
+                   help="per job (default 04:00:00)")
+    s.add_argument("--memory", default="8GB", metavar="MEM", help="per job (default 8GB)")
+    s.add_argument("--cores", type=int, default=1, metavar="N",
+                   help="CPUs per job (default 1; each job runs one task at a time)")
+    s.add_argument("--gpus", type=int, default=0, metavar="N", help="GPUs per job (--gres)")
+    s.add_argument("--job-prologue", action="append", default=[], metavar="CMD",
+                   help="shell line run before the worker, e.g. 'module load cuda' (repeatable)")
+    s.add_argument("--job-extra", action="append", default=[], metavar="OPT",
+                   help="extra #SBATCH option, e.g. --constraint=v100 (repeatable)")
+    s.add_argument("--print-job-script", action="store_true",
+                   help="print the job script and exit without submitting anything")
+    o = r.add_argument_group("other")
+    o.add_argument("--dry-run", action="store_true",
+                   help="print the study and the tasks that would run, train nothing")
+    o.add_argument("--force", action="store_true",
+                   help="replace the manifest of a folder holding another study definition")
+    o.add_argument("--no-progress", action="store_true", help="no progress bar")
+    o.add_argument("--no-compile-cache", action="store_true",
+                   help="do not use JAX's persistent compilation cache "
+                        "(default: under $HYBRIDCV_CACHE_DIR or ~/.cache/hybridcv)")
+    r.set_defaults(func=run_run)
+
+    st = sub.add_parser("status", help="done / pending / failed runs per size",
+                        description="Show done / pending / failed runs per size of a study "
+                                    "folder. Failed: the task raised (errors/<task>.json); a "
+                                    "rerun retries it.")
+    st.add_argument("dir", metavar="DIR", help="study folder (or a study file: its output)")
+    st.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    st.set_defaults(func=run_status)
+
+    c = sub.add_parser("collect", help="write the table of all runs (Parquet and CSV)",
+                       description="Write one table of every run in a study folder, a row per "
+                                   "run: kind, modes, layers, cutoff, n_params, seed, "
+                                   "max_val_acc (over epochs), final_val_acc, final_train_acc, "
+                                   "min_trace, wall_time_s, run_id and more.")
+    c.add_argument("dir", metavar="DIR", help="study folder")
+    c.add_argument("--output", "-o", metavar="PREFIX",
+                   help="write PREFIX.parquet / PREFIX.csv (default DIR/results)")
+    c.add_argument("--format", default="parquet,csv", metavar="LIST",
+                   help="comma-separated: parquet, csv (default both)")
+    c.set_defaults(func=run_collect)
+    return p
+
+
+def _study_dir(arg: str) -> Path:
+    p = Path(arg)
+    if p.is_dir() or "/" in arg or not arg:
+        return p
+    from hybridcv.sweep.study import load_study
+
+    try:
+        return load_study(arg).output
+    except FileNotFoundError:
+        return p
+
+
+def _executor(args: argparse.Namespace) -> str:
+    if args.slurm:
+        if args.scheduler or args.scheduler_file:
+            raise ValueError("--slurm starts its own scheduler; drop --scheduler/--scheduler-file")
+        return "slurm"
+    if args.workers is not None or args.scheduler or args.scheduler_file:
+        return "dask"
+    return "local"
+
+
+def run_run(args: argparse.Namespace) -> int:
+    from hybridcv.sweep.executors import (
+        MissingDependencyError,
+        SlurmOptions,
+        parse_shard,
+        run_study,
+        shard_tasks,
+    )
+    from hybridcv.sweep.study import load_study
+    from hybridcv.sweep.worker import default_compile_cache, missing
+
+    study = load_study(args.study)
+    if args.output:
+        study = study.with_output(args.output)
+    shard = parse_shard(args.shard) if args.shard else None
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    for name in ("cores", "gpus"):
+        v = getattr(args, name)
+        if v < (1 if name == "cores" else 0):
+            raise ValueError(f"--{name} must be >= {1 if name == 'cores' else 0}, got {v}")
+    executor = _executor(args)
+    slurm = SlurmOptions(queue=args.queue, account=args.account, walltime=args.walltime,
+                         memory=args.memory, cores=args.cores, gpus=args.gpus,
+                         prologue=tuple(args.job_prologue), extra=tuple(args.job_extra))
+    try:
+        if args.print_job_script:
+            if executor != "slurm":
+                raise ValueError("--print-job-script needs --slurm")
+            from hybridcv.sweep.dask_executor import slurm_job_script
+
+            print(slurm_job_script(slurm, Path(study.output).resolve() / "slurm-logs"))
+            return 0
+        if args.dry_run:
+            print(study.summary())
+            tasks = study.tasks() if shard is None else shard_tasks(study.tasks(), *shard)
+            out = Path(study.output)
+            n_missing = 0
+            print(f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(tasks)}")
+            for t in tasks:
+                m = len(missing(out, t)) if out.is_dir() else len(t.seeds)
+                n_missing += m
+                print(f"  {t.task_id:<30} {len(t.seeds):>3} runs, {m:>3} to train")
+            print(f"{n_missing} runs to train with the {executor} executor")
+            return 0
+        compile_cache = None if args.no_compile_cache else default_compile_cache()
+
+        def on_plan(tasks: list, n_missing: int) -> None:
+            print(f"hybridcv: study {study.name!r} -> {study.output}: {n_missing} runs to train "
+                  f"in {len(tasks)} tasks ({executor} executor)", file=sys.stderr)
+
+        result = run_study(study, study.output, executor=executor, workers=args.workers,
+                           scheduler=args.scheduler, scheduler_file=args.scheduler_file,
+                           slurm=slurm, shard=shard,
+                           progress=False if args.no_progress else None,
+                           compile_cache=compile_cache, force=args.force, on_plan=on_plan)
+    except MissingDependencyError as exc:
+        print(f"hybridcv: error: {exc}", file=sys.stderr)
+        return 2
+    print(f"hybridcv: {result.trained} runs trained, {result.already_done} already done, "
+          f"{len(result.failed)} tasks failed, {result.wall_time_s:.1f} s", file=sys.stderr)
+    if result.failed:
+        for tid, msg in result.failed:
+            print(f"  failed: {tid}: {msg}", file=sys.stderr)
+        print(f"hybridcv: see 'hybridcv sweep status {study.output}'; run again to retry",
+              file=sys.stderr)
+        return 1
+    return 0
+
+
+def run_status(args: argparse.Namespace) -> int:
+    from hybridcv.sweep.results import study_status
+
+    st = study_status(_study_dir(args.dir))
+    print(json.dumps(st.to_dict(), indent=2) if args.json else st.format())
+    return 0
+
+
+def run_collect(args: argparse.Namespace) -> int:
+    from hybridcv.sweep.results import collect_table, write_table
+
+    formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
+    bad = [f for f in formats if f not in ("parquet", "csv")]
+    if bad or not formats:
+        raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv")
+    base = _study_dir(args.dir)
+    df = collect_table(base)
+    paths = write_table(df, args.output or base / "results", formats)
+    print(f"{len(df)} runs -> {', '.join(map(str, paths))}")
+    return 0
+
+
+run = run_run

@@ -1,0 +1,275 @@
+"""Robustness curves: accuracy of a trained network against the ENOB of its weights (§8, Fig. 4).
+
+For every ENOB value ``E`` of a grid (default 0.5, 1.0, ..., 10.0) and every noise draw
+``d = 0..D-1`` (default 10) the clean parameters get independent Gaussian noise of std
+``sigma = R / (2^E - 1)`` on every weight of the chosen group (:mod:`hybridcv.noise.groups`;
+the other leaves get 32 bits), and the whole training and validation sets are evaluated. The
+``(n_bits, D)`` grid of networks is one jitted program, ``vmap`` over draws inside ``vmap`` over
+bits (optionally ``lax.map`` over chunks of bits to bound memory); no Python loop over draws.
+
+**Noise draws.** By default (``common_noise=True``) draw ``d`` uses the same standard-normal
+direction ``z_d`` at every ENOB and only its scale ``sigma(E)`` changes (common random numbers).
+At each ENOB the noise is exactly ``N(0, sigma(E)^2)`` per weight, independent across weights and
+draws, so the mean and SD per ENOB have the same distribution as with fresh draws per ENOB (the
+authors' loop), but the curves are smoother and each draw is a curve of its own, which gives the
+near-ideal threshold a per-draw spread. ``common_noise=False`` folds the ENOB index into the key
+(fresh noise for every ENOB, as the authors' code).
+
+**Near-ideal bits** (paper: "within 10% of the noise-free accuracy"): with the threshold
+``t = 0.9 * clean accuracy`` (noise-free network, same data set), the smallest ENOB from which the
+mean curve stays ``>= t`` for the rest of the grid, linearly interpolated between the last grid
+point below ``t`` and the first one above. (For a curve that rises monotonically this is simply the
+first crossing; requiring it to stay above ignores a lucky bump at low ENOB.) The spread is given
+two ways: ``sd``, the standard deviation over draws of each draw's own crossing (meaningful with
+common noise), and ``low``/``high``, the same crossing of the ``mean + SD`` and ``mean - SD``
+curves. A curve already above ``t`` at the first grid point reports that point (status
+``"below_grid"``); one that never stays above reports NaN (``"not_reached"``).
+
+SD is the sample standard deviation over draws (``ddof=1``, as pandas computes it).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from hybridcv.models.network import forward
+from hybridcv.models.spec import HybridSpec, Spec
+from hybridcv.noise.enob import NOISELESS_BITS, check_bits
+from hybridcv.noise.groups import check_group, sigma_tree
+from hybridcv.noise.perturb import perturb
+
+DEFAULT_BITS_MIN = 0.5
+DEFAULT_BITS_MAX = 10.0
+DEFAULT_BITS_STEP = 0.5
+DEFAULT_DRAWS = 10
+NEAR_IDEAL_FRACTION = 0.9
+SPLITS = ("val", "train")
+
+
+def bits_grid(bits_min: float = DEFAULT_BITS_MIN, bits_max: float = DEFAULT_BITS_MAX,
+              bits_step: float = DEFAULT_BITS_STEP) -> np.ndarray:
+    """``bits_min, bits_min + step, ..., bits_max`` (inclusive, up to rounding); default the
+    paper's 20 values 0.5..10. ``ValueError`` for a bound <= 0, a step <= 0 or max < min."""
+    check_bits(bits_min, "bits_min")
+    check_bits(bits_max, "bits_max")
+    if not (isinstance(bits_step, (int, float)) and math.isfinite(bits_step) and bits_step > 0):
+        raise ValueError(f"bits_step must be a finite number > 0, got {bits_step!r}")
+    if not (math.isfinite(bits_min) and math.isfinite(bits_max)):
+        raise ValueError(f"bits_min and bits_max must be finite, got {bits_min}, {bits_max}")
+    if bits_max < bits_min:
+        raise ValueError(f"bits_max ({bits_max:g}) must be >= bits_min ({bits_min:g})")
+    n = int(math.floor((bits_max - bits_min) / bits_step + 1e-9)) + 1
+    return np.round(bits_min + bits_step * np.arange(n), 10)
+
+
+DEFAULT_BITS = bits_grid()
+
+
+def draw_keys(key: jax.Array, n_bits: int, draws: int, common_noise: bool = True) -> jax.Array:
+    """Keys of shape ``(n_bits, draws)``: draw ``d`` uses ``split(key, draws)[d]`` at every ENOB
+    (common noise) or ``fold_in`` of it with the ENOB index (fresh noise per ENOB)."""
+    base = jax.random.split(key, draws)
+    if common_noise:
+        return jnp.broadcast_to(base, (n_bits, *base.shape))
+    idx = jnp.arange(n_bits)
+    return jax.vmap(lambda i: jax.vmap(lambda k: jax.random.fold_in(k, i))(base))(idx)
+
+
+def _split_accuracies(spec: Spec, params: Any, x: jax.Array, y: jax.Array, a_max: float | None,
+                      n_train: int) -> jax.Array:
+    """``[train accuracy, val accuracy]`` of one network on the concatenated sets."""
+    probs = forward(spec, params, x, a_max).probs
+    hit = (jnp.argmax(probs, axis=-1) == y).astype(jnp.float32)
+    return jnp.stack([jnp.mean(hit[:n_train]), jnp.mean(hit[n_train:])])
+
+
+@functools.partial(jax.jit, static_argnames=("spec", "a_max", "group", "other_bits", "n_train",
+                                             "bits_chunk"))
+def _grid(spec: Spec, a_max: float | None, group: str, other_bits: float, n_train: int,
+          bits_chunk: int | None, params: Any, keys: jax.Array, bits: jax.Array, x: jax.Array,
+          y: jax.Array) -> tuple[jax.Array, jax.Array]:
+    clean = _split_accuracies(spec, params, x, y, a_max, n_train)
+
+    def one(b, k):
+        noisy = perturb(k, params, sigma_tree(params, b, group, other_bits))
+        return _split_accuracies(spec, noisy, x, y, a_max, n_train)
+
+    over_draws = jax.vmap(one, in_axes=(None, 0))
+    if bits_chunk is None:
+        grid = jax.vmap(over_draws)(bits, keys)
+    else:
+        grid = jax.lax.map(lambda bk: over_draws(*bk), (bits, keys), batch_size=bits_chunk)
+    return clean, grid
+
+
+def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_train: Any,
+                     y_train: Any, x_val: Any, y_val: Any, a_max: float | None = None,
+                     group: str = "all", other_bits: float = NOISELESS_BITS,
+                     bits_chunk: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The jitted core: ``(clean (2,), grid (n_bits, draws, 2))`` accuracies, last axis
+    ``[train, val]``, for noise keys ``keys (n_bits, draws)`` and ENOB values ``bits (n_bits,)``.
+
+    ``bits_chunk`` evaluates that many ENOB values at a time (``lax.map``; less memory, same
+    result); ``None`` vmaps the whole grid at once.
+    """
+    bits_arr = np.asarray(bits, dtype=np.float64)
+    if bits_arr.ndim != 1 or bits_arr.size == 0:
+        raise ValueError(f"bits must be a non-empty 1-D grid, got shape {bits_arr.shape}")
+    check_bits(bits_arr)
+    check_bits(other_bits, "other_bits")
+    check_group(group, params)
+    if keys.shape[0] != bits_arr.size:
+        raise ValueError(f"keys must have shape (n_bits={bits_arr.size}, draws), got "
+                         f"{tuple(keys.shape)}")
+    if bits_chunk is not None and (not isinstance(bits_chunk, int) or bits_chunk < 1):
+        raise ValueError(f"bits_chunk must be None or an int >= 1, got {bits_chunk!r}")
+    if isinstance(spec, HybridSpec) and a_max is None:
+        raise ValueError("a hybrid network needs its resolved a_max")
+    params = jax.tree_util.tree_map(lambda a: jnp.asarray(a, jnp.float32), params)
+    x = jnp.concatenate([jnp.asarray(x_train, jnp.float32), jnp.asarray(x_val, jnp.float32)])
+    y = jnp.concatenate([jnp.asarray(y_train), jnp.asarray(y_val)])
+    clean, grid = _grid(spec, None if a_max is None else float(a_max), group, float(other_bits),
+                        int(np.shape(x_train)[0]), bits_chunk, params, keys,
+                        jnp.asarray(bits_arr, jnp.float32), x, y)
+    return np.asarray(clean, np.float64), np.asarray(grid, np.float64)
+
+
+class NearIdeal(NamedTuple):
+    """Near-ideal ENOB of one curve (see the module docstring)."""
+
+    bits: float
+    sd: float
+    low: float
+    high: float
+    threshold: float
+    clean: float
+    status: str
+    n_draws_reached: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {k: (None if isinstance(v, float) and math.isnan(v) else v)
+                for k, v in self._asdict().items()}
+
+
+def crossing(bits: Sequence[float], curve: Sequence[float], threshold: float) -> tuple[float, str]:
+    """The smallest ENOB from which ``curve`` stays ``>= threshold``, linearly interpolated.
+
+    Returns ``(bits, status)``: ``"ok"``; ``"below_grid"`` (already above at ``bits[0]``, which
+    is returned); ``"not_reached"`` (NaN: the last point is below).
+    """
+    b = np.asarray(bits, np.float64)
+    c = np.asarray(curve, np.float64)
+    if b.shape != c.shape or b.ndim != 1 or b.size == 0:
+        raise ValueError(f"bits and curve must be 1-D of the same length, got {b.shape}, "
+                         f"{c.shape}")
+    above = c >= threshold
+    if not above[-1]:
+        return math.nan, "not_reached"
+    below = np.flatnonzero(~above)
+    if below.size == 0:
+        return float(b[0]), "below_grid"
+    i = int(below[-1])  # last point below; i + 1 is above
+    c0, c1 = c[i], c[i + 1]
+    frac = (threshold - c0) / (c1 - c0) if c1 != c0 else 1.0
+    return float(b[i] + frac * (b[i + 1] - b[i])), "ok"
+
+
+def near_ideal(bits: Sequence[float], acc: np.ndarray, clean: float,
+               fraction: float = NEAR_IDEAL_FRACTION) -> NearIdeal:
+    """Near-ideal ENOB of an accuracy grid ``acc (n_bits, draws)`` against the clean accuracy."""
+    if not 0 < fraction <= 1:
+        raise ValueError(f"fraction must be in (0, 1], got {fraction}")
+    acc = np.asarray(acc, np.float64)
+    thr = fraction * float(clean)
+    mean, sd = acc.mean(axis=1), _sd(acc)
+    e, status = crossing(bits, mean, thr)
+    low, _ = crossing(bits, mean + sd, thr)
+    high, _ = crossing(bits, mean - sd, thr)
+    per_draw = np.array([crossing(bits, acc[:, d], thr)[0] for d in range(acc.shape[1])])
+    ok = per_draw[np.isfinite(per_draw)]
+    spread = float(np.std(ok, ddof=1)) if ok.size > 1 else math.nan
+    return NearIdeal(e, spread, low, high, thr, float(clean), status, int(ok.size))
+
+
+def _sd(acc: np.ndarray) -> np.ndarray:
+    return acc.std(axis=1, ddof=1) if acc.shape[1] > 1 else np.zeros(acc.shape[0])
+
+
+@dataclass(frozen=True)
+class RobustnessCurve:
+    """Accuracies of noisy copies of one trained network: ``val_acc``/``train_acc`` have shape
+    ``(n_bits, draws)``; ``clean_*`` are the noise-free accuracies."""
+
+    bits: np.ndarray
+    val_acc: np.ndarray
+    train_acc: np.ndarray
+    clean_val_acc: float
+    clean_train_acc: float
+    group: str = "all"
+    kind: str = ""
+    other_bits: float = NOISELESS_BITS
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def draws(self) -> int:
+        return int(self.val_acc.shape[1])
+
+    def acc(self, split: str = "val") -> np.ndarray:
+        if split not in SPLITS:
+            raise ValueError(f"split {split!r} not in {list(SPLITS)}")
+        return self.val_acc if split == "val" else self.train_acc
+
+    def clean(self, split: str = "val") -> float:
+        self.acc(split)
+        return self.clean_val_acc if split == "val" else self.clean_train_acc
+
+    def mean(self, split: str = "val") -> np.ndarray:
+        return self.acc(split).mean(axis=1)
+
+    def sd(self, split: str = "val") -> np.ndarray:
+        return _sd(self.acc(split))
+
+    def near_ideal(self, split: str = "val",
+                   fraction: float = NEAR_IDEAL_FRACTION) -> NearIdeal:
+        return near_ideal(self.bits, self.acc(split), self.clean(split), fraction)
+
+    def rows(self) -> list[dict[str, Any]]:
+        """One table row per ENOB value: kind, group, bits, mean/sd val and train accuracy."""
+        vm, vs, tm, ts = self.mean("val"), self.sd("val"), self.mean("train"), self.sd("train")
+        return [{"kind": self.kind, "group": self.group, "bits": float(b),
+                 "val_acc_mean": float(vm[i]), "val_acc_sd": float(vs[i]),
+                 "train_acc_mean": float(tm[i]), "train_acc_sd": float(ts[i]),
+                 "clean_val_acc": self.clean_val_acc, "clean_train_acc": self.clean_train_acc,
+                 "draws": self.draws, **self.meta}
+                for i, b in enumerate(self.bits)]
+
+
+def robustness_curve(key: jax.Array, spec: Spec, params: Any, data: Any,
+                     bits: Sequence[float] | np.ndarray = DEFAULT_BITS,
+                     draws: int = DEFAULT_DRAWS, group: str = "all",
+                     a_max: float | None = None, other_bits: float = NOISELESS_BITS,
+                     common_noise: bool = True, bits_chunk: int | None = None,
+                     meta: dict[str, Any] | None = None) -> RobustnessCurve:
+    """Validation and training accuracy of ``params`` over the ENOB grid ``bits`` x ``draws``.
+
+    ``data`` has ``x_train, y_train, x_val, y_val`` (:class:`hybridcv.train.loop.Data`).
+    ``group`` chooses the noisy parameters (``all``, a gate group or ``dense``; the rest get
+    ``other_bits``). Pure: the same key, parameters and grid give the same curve.
+    """
+    if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
+        raise ValueError(f"draws must be an int >= 1, got {draws!r}")
+    bits_arr = np.asarray(bits, np.float64)
+    keys = draw_keys(key, int(bits_arr.size), draws, common_noise)
+    clean, grid = noisy_accuracies(spec, params, keys, bits_arr, data.x_train, data.y_train,
+                                   data.x_val, data.y_val, a_max, group, other_bits, bits_chunk)
+    return RobustnessCurve(bits_arr, grid[..., 1], grid[..., 0], float(clean[1]),
+                           float(clean[0]), group, getattr(spec, "kind", ""), float(other_bits),
+                           dict(meta or {}))

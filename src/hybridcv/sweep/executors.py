@@ -1,0 +1,309 @@
+"""Executors: run a study's tasks in-process, on Dask, on SLURM, or one shard i/N of them.
+
+Every executor runs the same :func:`hybridcv.sweep.worker.run_task` on the same tasks (one size x
+a chunk of seeds, trained as one vmapped ensemble), and every worker writes its records itself,
+atomically, into the study folder. So:
+
+* running a study again skips finished runs; a task trains only its missing seeds;
+* a study killed at any moment (even ``SIGKILL``) resumes with no run lost or duplicated;
+* shards of a plain job array (``--shard i/N``) and Dask workers all write into one store.
+
+Executors (:func:`run_study`):
+
+``local``     (default) tasks one after another in this process;
+``dask``      a Dask cluster: ``workers=N`` starts a ``LocalCluster`` (N processes, one thread
+              each), ``scheduler="tcp://host:port"`` or ``scheduler_file=F`` joins one;
+``slurm``     a ``dask_jobqueue.SLURMCluster`` of ``workers`` jobs (:class:`SlurmOptions`).
+
+A progress bar over runs (with ETA) goes to stderr for every executor. ``<study>/study.json`` is
+the manifest (the study definition and its tasks and run ids), read by ``sweep status``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from hybridcv.sweep.store import ensure_writable_dir, has_record, write_json_atomic
+from hybridcv.sweep.study import Study, Task, study_from_dict
+from hybridcv.sweep.worker import (
+    clear_file,
+    error_path,
+    missing,
+    run_task,
+    task_payload,
+    write_error,
+)
+
+__all__ = [
+    "EXECUTORS",
+    "MANIFEST",
+    "MissingDependencyError",
+    "SlurmOptions",
+    "SweepResult",
+    "parse_shard",
+    "read_manifest",
+    "run_study",
+    "shard_tasks",
+    "write_manifest",
+]
+
+MANIFEST = "study.json"
+MANIFEST_FORMAT = "hybridcv-study"
+MANIFEST_VERSION = 1
+EXECUTORS = ("local", "dask", "slurm")
+
+
+class MissingDependencyError(RuntimeError):
+    """An optional dependency (Dask, dask-jobqueue) is not installed."""
+
+
+@dataclass(frozen=True)
+class SlurmOptions:
+    """A SLURM job per Dask worker (dask-jobqueue ``SLURMCluster``); one task at a time each.
+
+    ``cores`` CPUs and ``memory`` are reserved per job; ``gpus`` adds ``--gres=gpu:N``;
+    ``prologue`` lines run before the worker starts (``module load ...``, ``source venv``);
+    ``extra`` are further ``#SBATCH`` options (``--constraint=...``).
+    """
+
+    queue: str | None = None
+    account: str | None = None
+    walltime: str = "04:00:00"
+    memory: str = "8GB"
+    cores: int = 1
+    gpus: int = 0
+    prologue: tuple[str, ...] = ()
+    extra: tuple[str, ...] = ()
+    python: str = field(default_factory=lambda: sys.executable)
+
+
+@dataclass
+class SweepResult:
+    """What a :func:`run_study` call did."""
+
+    study_dir: Path
+    planned_runs: int = 0
+    already_done: int = 0
+    trained: int = 0
+    tasks_run: int = 0
+    failed: list[tuple[str, str]] = field(default_factory=list)
+    wall_time_s: float = 0.0
+
+    @property
+    def ok(self) -> bool:
+        return not self.failed
+
+
+# ---- planning ---------------------------------------------------------------------------------
+def parse_shard(text: str) -> tuple[int, int]:
+    """``"i/N"`` -> ``(i, N)`` with ``0 <= i < N``; ``ValueError`` naming the value otherwise."""
+    try:
+        a, b = str(text).split("/")
+        i, n = int(a), int(b)
+    except ValueError:
+        raise ValueError(f"--shard expects i/N with integers 0 <= i < N, got {text!r}") from None
+    if n < 1 or not 0 <= i < n:
+        raise ValueError(f"--shard {text}: the index i must be in 0..N-1 = 0..{n - 1}, with N >= 1")
+    return i, n
+
+
+def shard_tasks(tasks: list[Task], index: int, count: int) -> list[Task]:
+    """The deterministic slice ``index`` of ``count`` of ``tasks``.
+
+    Tasks are dealt longest-first to the shard with the least estimated work so far (ties to the
+    lowest shard), which balances shards while depending only on the study, never on what is
+    already done -- so shards started at different times agree. Returned in study order.
+    """
+    if count < 1 or not 0 <= index < count:
+        raise ValueError(f"shard index must be in 0..{count - 1}, got {index}")
+    load = [0.0] * count
+    mine: set[int] = set()
+    for pos in sorted(range(len(tasks)), key=lambda k: (-tasks[k].cost, k)):
+        s = min(range(count), key=lambda j: (load[j], j))
+        load[s] += tasks[pos].cost
+        if s == index:
+            mine.add(pos)
+    return [t for k, t in enumerate(tasks) if k in mine]
+
+
+def manifest_dict(study: Study) -> dict[str, Any]:
+    from hybridcv import __version__
+
+    return {"format": MANIFEST_FORMAT, "version": MANIFEST_VERSION,
+            "hybridcv_version": __version__, "study": study.to_dict(),
+            "n_runs": study.n_runs, "tasks": [t.to_dict() for t in study.tasks()]}
+
+
+def write_manifest(study: Study, study_dir: str | os.PathLike, force: bool = False) -> Path:
+    """Write ``<study_dir>/study.json`` (unless an identical definition is already there).
+
+    A folder holding a *different* study definition is refused (``ValueError``) unless
+    ``force``: records are keyed by run id, so mixing is safe, but status would mislead.
+    """
+    path = Path(study_dir) / MANIFEST
+    if path.exists():
+        try:
+            old = study_from_dict(json.loads(path.read_text())["study"])
+        except (OSError, ValueError, KeyError, TypeError):
+            old = None
+        if old is not None and old.definition() == study.definition():
+            return path
+        if old is not None and not force:
+            raise ValueError(
+                f"{str(path)!r} holds a different definition of study {old.name!r} "
+                f"({old.n_runs} runs); use another --output folder, or --force to replace the "
+                f"manifest (its records stay)")
+    d = manifest_dict(study)
+    d["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
+    write_json_atomic(path, d)
+    return path
+
+
+def read_manifest(study_dir: str | os.PathLike) -> Study:
+    """The study of a study folder, from its ``study.json``."""
+    path = Path(study_dir) / MANIFEST
+    if not Path(study_dir).is_dir():
+        raise FileNotFoundError(f"no such study folder: {str(study_dir)!r}")
+    if not path.is_file():
+        raise FileNotFoundError(f"{str(study_dir)!r} has no {MANIFEST}; it is not a study folder "
+                                f"(run 'hybridcv sweep run STUDY.toml --output {study_dir}')")
+    try:
+        d = json.loads(path.read_text())
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{str(path)!r} is not valid JSON: {exc}") from None
+    if not isinstance(d, dict) or d.get("format") != MANIFEST_FORMAT:
+        raise ValueError(f"{str(path)!r} is not a hybridcv study manifest")
+    return study_from_dict(d["study"], source=str(path)).with_output(study_dir)
+
+
+# ---- progress ---------------------------------------------------------------------------------
+class _Bar:
+    """A tqdm bar over runs (fractional while an ensemble trains), on stderr; no-op if disabled."""
+
+    def __init__(self, total: int, initial: int, enabled: bool | None, desc: str):
+        self.value = float(initial)
+        self._bar = None
+        if enabled is False:
+            return
+        from tqdm.auto import tqdm
+
+        self._bar = tqdm(total=total, initial=initial, desc=desc, unit="run", file=sys.stderr,
+                         smoothing=0.0, dynamic_ncols=True, mininterval=0.5,
+                         disable=None if enabled is None else False,
+                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total} runs "
+                                    "[{elapsed}<{remaining}{postfix}]")
+
+    def set(self, value: float) -> None:
+        value = max(value, self.value)
+        if self._bar is not None and value > self.value:
+            self._bar.update(value - self.value)
+        self.value = value
+
+    def note(self, text: str) -> None:
+        if self._bar is not None and not self._bar.disable:
+            self._bar.write(text, file=sys.stderr)
+        else:
+            print(text, file=sys.stderr)
+
+    def close(self) -> None:
+        if self._bar is not None:
+            self._bar.close()
+
+
+# ---- running ----------------------------------------------------------------------------------
+def _run_local(todo: list[tuple[Task, dict, int]], bar: _Bar, result: SweepResult,
+               study_dir: Path) -> None:
+    for task, payload, n_missing in todo:
+        base = bar.value
+
+        def step(done: float, base: float = base) -> None:
+            bar.set(base + done)
+
+        try:
+            out = run_task(payload, progress=step)
+        except Exception as exc:  # a failed task must not stop the study
+            result.failed.append((task.task_id, f"{type(exc).__name__}: {exc}"))
+            bar.note(f"hybridcv: task {task.task_id} failed: {type(exc).__name__}: {exc} "
+                     f"(see {error_path(study_dir, task.task_id)})")
+            continue
+        result.trained += out["trained"]
+        result.tasks_run += 1
+        bar.set(base + n_missing)
+
+
+def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
+              executor: str = "local", workers: int | None = None,
+              scheduler: str | None = None, scheduler_file: str | None = None,
+              slurm: SlurmOptions | None = None, shard: tuple[int, int] | None = None,
+              progress: bool | None = None, compile_cache: str | os.PathLike | None = None,
+              force: bool = False,
+              on_plan: Callable[[list[Task], int], None] | None = None) -> SweepResult:
+    """Run (or resume) ``study`` into ``study_dir`` (default ``study.output``).
+
+    ``shard=(i, N)`` restricts it to :func:`shard_tasks`. ``progress``: True/False, or None for
+    "when stderr is a terminal". ``compile_cache``: a folder for JAX's persistent compilation
+    cache on every worker (None: off). ``on_plan(tasks, n_missing_runs)`` is called once the
+    plan is known, before any training. Returns a :class:`SweepResult`; failed tasks are listed
+    there (and in ``<study>/errors/``) instead of raising.
+    """
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor {executor!r} not in {list(EXECUTORS)}")
+    t0 = time.perf_counter()
+    out_dir = ensure_writable_dir(study_dir if study_dir is not None else study.output)
+    write_manifest(study, out_dir, force=force)
+    tasks = study.tasks()
+    if shard is not None:
+        tasks = shard_tasks(tasks, *shard)
+    todo: list[tuple[Task, dict, int]] = []
+    planned = sum(len(t.seeds) for t in tasks)
+    for t in tasks:
+        n = len(missing(out_dir, t))
+        if n:
+            clear_file(error_path(out_dir, t.task_id))
+            todo.append((t, task_payload(t, study, out_dir, compile_cache,
+                                         progress_files=executor != "local"), n))
+    n_missing = sum(n for *_, n in todo)
+    result = SweepResult(out_dir, planned, planned - n_missing)
+    if on_plan is not None:
+        on_plan([t for t, *_ in todo], n_missing)
+    if not todo:
+        result.wall_time_s = time.perf_counter() - t0
+        return result
+    desc = study.name if shard is None else f"{study.name} [shard {shard[0]}/{shard[1]}]"
+    bar = _Bar(planned, planned - n_missing, progress, desc)
+    try:
+        if executor == "local":
+            if compile_cache is not None:
+                from hybridcv.sweep.worker import enable_compile_cache
+
+                enable_compile_cache(compile_cache)
+            _run_local(todo, bar, result, out_dir)
+        else:
+            from hybridcv.sweep.dask_executor import run_on_dask
+
+            run_on_dask(todo, bar, result, out_dir, executor=executor, workers=workers,
+                        scheduler=scheduler, scheduler_file=scheduler_file, slurm=slurm)
+    finally:
+        bar.close()
+    result.wall_time_s = time.perf_counter() - t0
+    return result
+
+
+def note_failure(study_dir: Path, task: Task, payload: dict, exc: BaseException) -> None:
+    """Write the error file of a task that failed without writing one (a lost worker)."""
+    if not error_path(study_dir, task.task_id).exists():
+        try:
+            write_error(study_dir, payload, exc, where="client")
+        except OSError:
+            pass
+
+
+def all_done(study_dir: str | os.PathLike, task: Task) -> bool:
+    return all(has_record(study_dir, r) for r in task.run_ids)

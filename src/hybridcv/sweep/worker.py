@@ -1,0 +1,207 @@
+"""What runs on a worker: one task (a size x a chunk of seeds) trained as one vmapped ensemble.
+
+:func:`run_task` is the single entry point of every executor (in-process, Dask workers, SLURM jobs,
+shards). It takes a plain, picklable payload (:func:`task_payload`), trains only the seeds whose
+record is missing, and writes each record itself, atomically, into ``<study>/runs/`` -- so a
+study killed at any moment resumes with nothing lost and nothing duplicated. A task that raises
+leaves ``<study>/errors/<task_id>.json`` (the error and its traceback) and re-raises; a later
+success removes it. While it trains, a task may keep ``<study>/progress/<task_id>.json`` up to date
+(the epoch reached), which is how the client of a Dask cluster draws its progress bar.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+import platform
+import socket
+import time
+import traceback
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from hybridcv.sweep.store import RUNS_DIR, has_record, write_json_atomic, write_record
+from hybridcv.sweep.study import Study, Task
+
+ERRORS_DIR = "errors"
+PROGRESS_DIR = "progress"
+PROGRESS_INTERVAL_S = 1.0
+
+
+def task_payload(task: Task, study: Study, study_dir: str | os.PathLike,
+                 compile_cache: str | os.PathLike | None = None,
+                 progress_files: bool = False) -> dict[str, Any]:
+    """The picklable description of ``task`` that :func:`run_task` executes."""
+    return {
+        "study_dir": str(Path(study_dir).resolve()),
+        "study": study.name,
+        "task_id": task.task_id,
+        "size": task.size.label,
+        "spec": task.size.spec().to_dict(),
+        "train_config": study.train.to_dict(),
+        "seeds": list(task.seeds),
+        "run_ids": list(task.run_ids),
+        "compile_cache": None if compile_cache is None else str(compile_cache),
+        "progress_files": bool(progress_files),
+    }
+
+
+def missing(study_dir: str | os.PathLike, task: Task) -> list[tuple[int, str]]:
+    """``(seed, run_id)`` of the task's runs that have no record yet."""
+    return [(s, r) for s, r in zip(task.seeds, task.run_ids, strict=True)
+            if not has_record(study_dir, r)]
+
+
+def error_path(study_dir: str | os.PathLike, task_id: str) -> Path:
+    return Path(study_dir) / ERRORS_DIR / f"{task_id}.json"
+
+
+def progress_path(study_dir: str | os.PathLike, task_id: str) -> Path:
+    return Path(study_dir) / PROGRESS_DIR / f"{task_id}.json"
+
+
+def write_error(study_dir: str | os.PathLike, payload: dict[str, Any], exc: BaseException,
+                where: str = "worker") -> Path:
+    """Record a failed task in ``<study>/errors/<task_id>.json``."""
+    info = {
+        "task_id": payload["task_id"], "size": payload.get("size"),
+        "seeds": payload.get("seeds"), "run_ids": payload.get("run_ids"),
+        "error": f"{type(exc).__name__}: {exc}",
+        "traceback": "".join(traceback.format_exception(exc)),
+        "where": where, "host": socket.gethostname(), "pid": os.getpid(),
+        "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
+    }
+    path = error_path(study_dir, payload["task_id"])
+    write_json_atomic(path, info)
+    return path
+
+
+def clear_file(path: Path) -> None:
+    try:
+        path.unlink()
+    except FileNotFoundError:
+        pass
+
+
+def enable_compile_cache(path: str | os.PathLike) -> None:
+    """Turn on JAX's persistent compilation cache in ``path`` for this process.
+
+    A global JAX setting, changed only here, by executors that were asked to (the CLI does by
+    default): a size trained in several chunks, or again after an interruption, then compiles
+    once. Called before the first compilation of the process it takes effect at once.
+    """
+    import jax
+
+    Path(path).mkdir(parents=True, exist_ok=True)
+    if jax.config.jax_compilation_cache_dir != str(path):
+        jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+
+
+def default_compile_cache() -> Path:
+    """``<hybridcv cache>/jax/<host>-<machine>``: XLA:CPU code is host-specific, so it is not
+    shared between the nodes of a cluster."""
+    from hybridcv.models.amax import cache_dir
+
+    return cache_dir() / "jax" / f"{socket.gethostname()}-{platform.machine()}"
+
+
+@functools.lru_cache(maxsize=1)
+def _paper_data() -> Any:
+    from hybridcv.train.run import paper_data
+
+    return paper_data()
+
+
+class _ProgressFile:
+    """Throttled writer of ``<study>/progress/<task_id>.json`` ({epoch, epochs, runs})."""
+
+    def __init__(self, study_dir: str, task_id: str, epochs: int, runs: int):
+        self.path = progress_path(study_dir, task_id)
+        self.epochs, self.runs, self.last = epochs, runs, 0.0
+
+    def __call__(self, epoch: int) -> None:
+        now = time.monotonic()
+        if now - self.last >= PROGRESS_INTERVAL_S or epoch == self.epochs:
+            self.last = now
+            try:
+                write_json_atomic(self.path, {"epoch": epoch, "epochs": self.epochs,
+                                              "runs": self.runs, "host": socket.gethostname()})
+            except OSError:
+                pass  # progress is cosmetic
+
+
+def read_progress(study_dir: str | os.PathLike, task_id: str) -> float:
+    """Runs' worth of work a running task has done (``runs * epoch / epochs``); 0 if unknown."""
+    import json
+
+    try:
+        d = json.loads(progress_path(study_dir, task_id).read_text())
+        return float(d["runs"]) * float(d["epoch"]) / max(float(d["epochs"]), 1.0)
+    except (OSError, ValueError, KeyError, TypeError):
+        return 0.0
+
+
+def run_task(payload: dict[str, Any],
+             progress: Callable[[float], None] | None = None) -> dict[str, Any]:
+    """Train the task's missing seeds as one ensemble and write their records.
+
+    ``progress(runs_done)`` (in-process only) is called after every epoch with the fraction of the
+    task's missing runs done so far, in runs. Returns ``{"task_id", "trained", "skipped",
+    "wall_time_s", "host"}``. Raises what training raised, after writing the error file.
+    """
+    study_dir = payload["study_dir"]
+    task_id = payload["task_id"]
+    todo = [(s, r) for s, r in zip(payload["seeds"], payload["run_ids"], strict=True)
+            if not has_record(study_dir, r)]
+    out = {"task_id": task_id, "trained": 0, "skipped": len(payload["seeds"]) - len(todo),
+           "wall_time_s": 0.0, "host": socket.gethostname()}
+    if not todo:
+        clear_file(error_path(study_dir, task_id))
+        return out
+    reporter = None
+    t0 = time.perf_counter()
+    try:
+        if payload.get("compile_cache"):
+            enable_compile_cache(payload["compile_cache"])
+        from hybridcv.models.spec import spec_from_dict
+        from hybridcv.train.loop import TrainConfig
+        from hybridcv.train.run import train_records
+
+        spec = spec_from_dict(payload["spec"])
+        config = TrainConfig(**payload["train_config"])
+        n = len(todo)
+        if payload.get("progress_files"):
+            reporter = _ProgressFile(study_dir, task_id, config.epochs, n)
+
+        def on_epoch(epoch: int, _metrics: Any) -> None:
+            if progress is not None:
+                progress(n * epoch / config.epochs)
+            if reporter is not None:
+                reporter(epoch)
+
+        records = train_records(spec, config, [s for s, _ in todo], data=_paper_data(),
+                                progress=on_epoch)
+        (Path(study_dir) / RUNS_DIR).mkdir(parents=True, exist_ok=True)
+        for rec, (seed, rid) in zip(records, todo, strict=True):
+            if rec["run_id"] != rid:
+                raise RuntimeError(f"task {task_id}: seed {seed} trained as run {rec['run_id']}"
+                                   f", but the study expects {rid} (spec or config mismatch)")
+            rec["study"] = payload.get("study")
+            rec["task_id"] = task_id
+            write_record(study_dir, rec)
+        out["trained"] = n
+        out["wall_time_s"] = time.perf_counter() - t0
+        clear_file(error_path(study_dir, task_id))
+        return out
+    except BaseException as exc:
+        if not isinstance(exc, KeyboardInterrupt):
+            try:
+                write_error(study_dir, payload, exc)
+            except OSError:
+                pass
+        raise
+    finally:
+        if reporter is not None:
+            clear_file(reporter.path)

@@ -1,0 +1,82 @@
+"""`hybridcv train`, `compare` and `amax` from the command line: outputs and bad input."""
+
+from __future__ import annotations
+
+import json
+import os
+
+import pytest
+
+from hybridcv.cli.main import main
+from hybridcv.sweep.store import load_records
+
+
+@pytest.fixture(autouse=True)
+def _cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("HYBRIDCV_CACHE_DIR", str(tmp_path / "cache"))
+
+
+def test_train_writes_records_and_figures(tmp_path, capsys):
+    out = tmp_path / "run"
+    code = main(["train", "--kind", "classical", "--modes", "1", "--layers", "1", "--seeds", "2",
+                 "--epochs", "3", "--out", str(out), "--quiet"])
+    assert code == 0
+    recs = load_records(out)
+    assert sorted(r["seed"] for r in recs) == [0, 1]
+    for r in recs:
+        assert len(r["metrics"]["val_acc"]) == 4 and r["n_params"] == 69
+        assert {"device", "versions", "wall_time_s", "params", "min_trace"} <= set(r)
+    assert (out / "accuracy_curves.png").exists() and (out / "activations.svg").exists()
+    assert "69 parameters" in capsys.readouterr().out
+
+
+def test_compare_small(tmp_path, capsys):
+    out = tmp_path / "cmp"
+    code = main(["compare", "--seeds", "2", "--epochs", "2", "--cutoff", "4", "--out", str(out),
+                 "--quiet", "--no-figures"])
+    assert code == 0
+    text = capsys.readouterr().out
+    assert "A: hybrid M=2 L=1 D=4 | 120 |" in text and "B: classical 8-10-2-4 | 124 |" in text
+    assert "linear SVM" in text
+    summary = json.loads((out / "compare.json").read_text())
+    assert summary["networks"]["B: classical 8-10-2-4"]["runs"] == 2
+    assert len(load_records(out)) == 4
+
+
+def test_amax_cli(capsys):
+    assert main(["amax", "--modes", "1", "--layers", "1", "--cutoff", "5"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["initial_guess"] == 1.14 and 0 < out["a_max"] < 1.14
+
+
+@pytest.mark.parametrize("argv,needle", [
+    (["train", "--modes", "0"], "modes must be >= 1, got 0"),
+    (["train", "--layers", "0"], "layers must be >= 1, got 0"),
+    (["train", "--cutoff", "1"], "cutoff must be >= 2, got 1"),
+    (["train", "--a-max", "0"], "a_max must be a finite number > 0, got 0.0"),
+    (["train", "--kind", "quantum"], "unknown kind 'quantum'"),
+    (["train", "--epochs", "0"], "epochs must be >= 1, got 0"),
+    (["train", "--seeds", "0"], "--seeds must be >= 1, got 0"),
+])
+def test_bad_input_one_line_exit_2(tmp_path, capsys, argv, needle):
+    code = main(argv + ["--out", str(tmp_path / "x"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2
+    assert err.startswith("hybridcv: error:") and needle in err and err.count("\n") == 1
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
+def test_unwritable_output_nonroot(tmp_path, capsys):
+    ro = tmp_path / "ro"
+    ro.mkdir()
+    ro.chmod(0o500)
+    code = main(["train", "--kind", "classical", "--out", str(ro / "sub"), "--quiet"])
+    assert code == 2 and "cannot create output folder" in capsys.readouterr().err
+
+
+def test_output_path_is_a_file(tmp_path, capsys):
+    f = tmp_path / "file"
+    f.write_text("x")
+    code = main(["train", "--kind", "classical", "--epochs", "1", "--out", str(f), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "output folder" in err and str(f) in err
