@@ -18,7 +18,8 @@ example:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("amax", help="find a_max for a hybrid network size",
-                              description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--modes", type=int, default=2)
     p.add_argument("--layers", type=int, default=1)
     p.add_argument("--cutoff", type=int, default=11)

@@ -10,7 +10,6 @@ failed (<= 0.30), beside the recomputed linear-SVM baseline.
 from __future__ import annotations
 
 import argparse
-import json
 
 from hybridcv.cli.common import enable_x64_if
 
@@ -28,7 +27,8 @@ examples:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("compare", help="network A (hybrid) vs B (classical): main job",
-                              description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--seeds", type=int, default=10)
     p.add_argument("--first-seed", type=int, default=0)
     p.add_argument("--epochs", type=int, default=200)

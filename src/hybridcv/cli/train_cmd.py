@@ -28,7 +28,8 @@ examples:
 
 def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("train", help="train an ensemble of seeds of one network",
-                              description=HELP, formatter_class=argparse.RawDescriptionHelpFormatter)
+                              description=HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
     add_network_args(p)
     add_train_args(p)
     p.add_argument("--out", required=True, help="output folder (created; must be writable)")

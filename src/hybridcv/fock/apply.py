@@ -55,21 +55,26 @@ def apply_diagonal(state: jax.Array, d: jax.Array, axis: int) -> jax.Array:
     return state * d.reshape(shape)
 
 
-@functools.cache
-def _skew_indices(cutoff: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Index tables between a two-mode block ``psi[p, q]`` and its photon-number form.
+def _skew(psi: jax.Array) -> jax.Array:
+    """``V[..., N, p] = psi[..., p, N - p]`` (zero where ``N - p`` leaves ``[0, D)``).
 
-    ``V[N, p] = psi[p, N - p]`` (entries with ``N - p`` outside ``[0, D)`` point anywhere valid;
-    the blocks' matching columns are zero), and back: ``psi[m, n] = W[m + n, m]``.
+    Pure pad/reshape/slice (no gather, so its transpose is no scatter): pad each row p to
+    length 2D and read the flat buffer with row stride 2D - 1, which shifts row p right by p.
     """
-    n_tot = 2 * cutoff - 1
-    p = np.broadcast_to(np.arange(cutoff)[None, :], (n_tot, cutoff))
-    q = np.clip(np.arange(n_tot)[:, None] - p, 0, cutoff - 1)
-    m = np.arange(cutoff)
-    back_n = m[:, None] + m[None, :]
-    back_m = np.broadcast_to(m[:, None], (cutoff, cutoff))
-    i32 = np.int32  # fixed width: the same tables serve 32- and 64-bit JAX
-    return p.astype(i32), q.astype(i32), (back_n.astype(i32), back_m.astype(i32))
+    d = psi.shape[-1]
+    lead = psi.shape[:-2]
+    x = jnp.pad(psi, [(0, 0)] * len(lead) + [(0, 0), (0, d)])
+    flat = x.reshape(lead + (2 * d * d,))[..., : d * (2 * d - 1)]
+    return jnp.swapaxes(flat.reshape(lead + (d, 2 * d - 1)), -1, -2)
+
+
+def _unskew(w: jax.Array) -> jax.Array:
+    """Inverse of :func:`_skew`: ``psi[..., m, n] = W[..., m + n, m]``."""
+    n_tot, d = w.shape[-2:]
+    lead = w.shape[:-2]
+    z = jnp.swapaxes(w, -1, -2).reshape(lead + (d * n_tot,))
+    z = jnp.pad(z, [(0, 0)] * len(lead) + [(0, d)]).reshape(lead + (d, 2 * d))
+    return z[..., :d]
 
 
 @functools.partial(jax.jit, static_argnames=("axes",))
@@ -82,15 +87,12 @@ def apply_two_mode_blocks(state: jax.Array, blocks: jax.Array, axes: tuple[int, 
     """
     state = _match_batch(state, blocks, 4)
     j, k = axes
-    d = state.shape[j]
     s = jnp.moveaxis(state, (j, k), (-2, -1))
-    pi, qi, (bn, bm) = _skew_indices(d)
-    v = s[..., pi, qi]  # (..., N, p)
+    v = _skew(s)  # (..., N, p)
     if blocks.ndim == 3:
         w = jnp.einsum("...Np,Nmp->...Nm", v, blocks)
     else:
         b = v.shape[0]
         flat = v.reshape(b, -1, *v.shape[-2:])
         w = jnp.einsum("bkNp,bNmp->bkNm", flat, blocks).reshape(v.shape)
-    out = w[..., bn, bm]
-    return jnp.moveaxis(out, (-2, -1), (j, k))
+    return jnp.moveaxis(_unskew(w), (-2, -1), (j, k))
