@@ -15,7 +15,6 @@ import functools
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 
 def _match_batch(state: jax.Array, gate: jax.Array, batched_ndim: int) -> jax.Array:

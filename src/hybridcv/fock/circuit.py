@@ -85,40 +85,41 @@ def cv_layer_ops(p: Mapping[str, Any], wires: Sequence[int]) -> list[Op]:
 
 def apply_cv_layer(state: jax.Array, p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
                    dtype=gates.DEFAULT_DTYPE, applier: Applier | None = None) -> jax.Array:
-    """Same result as ``run_ops(state, cv_layer_ops(p, wires), ...)``, with every gate kind of
-    the layer built in one batched call (one recurrence for all M squeezers, one for all M
-    displacements, one spectral build for all K beamsplitters of each interferometer): fewer,
-    larger kernels compile and run faster than one per gate."""
+    """Same result as ``run_ops(state, cv_layer_ops(p, wires), ...)``, computed with fewer, larger
+    kernels: every gate kind of the layer is built in one batched call (one recurrence for all M
+    squeezers, one for all M displacements, one spectral build for all beamsplitters of each
+    interferometer), and the single-mode gates between two meshes are fused per wire into one
+    matrix: ``S R(varphi_1)`` after the first mesh, ``K D R(varphi_2)`` after the second (products
+    of the truncated matrices, in the same order, so the result is identical)."""
     applier = applier or apply_to_ket
     wires = tuple(wires)
     pairs = rectangular_mesh_pairs(wires) if len(wires) > 1 else []
 
     def stack(name):
-        return jnp.stack([jnp.asarray(v) for v in p[name]]) if len(p[name]) else None
+        return jnp.stack([jnp.asarray(v) for v in p[name]])
 
-    def interferometer(state, theta, phi, varphi):
+    def mesh(state, theta, phi):
         if pairs:
             blocks = gates.beamsplitter_blocks(stack(theta), stack(phi), cutoff=cutoff,
                                                dtype=dtype)
             for n, pair in enumerate(pairs):
-                state = applier(state, "blocks", blocks[n], pair)
-        rot = gates.rotation_diag(stack(varphi), cutoff=cutoff, dtype=dtype)
-        for i, w in enumerate(wires):
-            state = applier(state, "diag", rot[i], (w,))
+                state = applier(state, "blocks", blocks[..., n, :, :, :], pair)
         return state
 
-    state = interferometer(state, "theta_1", "phi_1", "varphi_1")
+    def per_wire(state, mats):
+        for i, w in enumerate(wires):
+            state = applier(state, "matrix", mats[..., i, :, :], (w,))
+        return state
+
+    rot1 = gates.rotation_diag(stack("varphi_1"), cutoff=cutoff, dtype=dtype)
+    rot2 = gates.rotation_diag(stack("varphi_2"), cutoff=cutoff, dtype=dtype)
     sq = gates.squeezing(stack("r"), stack("phi_r"), cutoff=cutoff, dtype=dtype)
-    for i, w in enumerate(wires):
-        state = applier(state, "matrix", sq[i], (w,))
-    state = interferometer(state, "theta_2", "phi_2", "varphi_2")
     disp = gates.displacement(stack("a"), stack("phi_a"), cutoff=cutoff, dtype=dtype)
-    for i, w in enumerate(wires):
-        state = applier(state, "matrix", disp[i], (w,))
     kerr = gates.kerr_diag(stack("k"), cutoff=cutoff, dtype=dtype)
-    for i, w in enumerate(wires):
-        state = applier(state, "diag", kerr[i], (w,))
-    return state
+    state = mesh(state, "theta_1", "phi_1")
+    state = per_wire(state, sq * rot1[..., None, :])  # S @ diag(R1)
+    state = mesh(state, "theta_2", "phi_2")
+    return per_wire(state, kerr[..., :, None] * disp * rot2[..., None, :])  # K @ D @ diag(R2)
 
 
 def hybrid_encoding_ops(p: Mapping[str, Any], wires: Sequence[int], order: str = "DSK") -> list[Op]:
