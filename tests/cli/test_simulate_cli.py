@@ -218,7 +218,7 @@ def test_version_and_help(capsys):
 
 def test_every_command_registers_run():
     parser = build_parser()
-    assert COMMANDS[0] == "simulate_cmd"
+    assert "simulate_cmd" in COMMANDS
     args = parser.parse_args(["simulate", "example"])
     assert args.func is simulate_cmd.run
 

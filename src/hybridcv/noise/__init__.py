@@ -8,6 +8,7 @@ from hybridcv.noise.curves import (
     NEAR_IDEAL_FRACTION,
     NearIdeal,
     RobustnessCurve,
+    auto_bits_chunk,
     bits_grid,
     crossing,
     draw_keys,
@@ -24,6 +25,7 @@ from hybridcv.noise.groups import (
     check_group,
     group_mask,
     leaf_groups,
+    masked_sigma_tree,
     param_ranges,
     sigma_tree,
 )
@@ -31,8 +33,9 @@ from hybridcv.noise.perturb import perturb, standard_normal_like
 
 __all__ = [
     "DEFAULT_BITS", "DEFAULT_DRAWS", "GATE_GROUPS", "GROUPS", "NEAR_IDEAL_FRACTION",
-    "NOISELESS_BITS", "NearIdeal", "RobustnessCurve", "amplitude_range", "available_groups",
-    "bits_grid", "check_bits", "check_group", "crossing", "draw_keys", "enob_to_sigma",
-    "group_mask", "leaf_groups", "near_ideal", "noisy_accuracies", "param_ranges", "perturb",
-    "robustness_curve", "sigma_to_enob", "sigma_tree", "standard_normal_like",
+    "NOISELESS_BITS", "NearIdeal", "RobustnessCurve", "amplitude_range", "auto_bits_chunk",
+    "available_groups", "bits_grid", "check_bits", "check_group", "crossing", "draw_keys",
+    "enob_to_sigma", "group_mask", "leaf_groups", "masked_sigma_tree", "near_ideal",
+    "noisy_accuracies", "param_ranges", "perturb", "robustness_curve", "sigma_to_enob",
+    "sigma_tree", "standard_normal_like",
 ]

@@ -4,8 +4,10 @@ For every ENOB value ``E`` of a grid (default 0.5, 1.0, ..., 10.0) and every noi
 ``d = 0..D-1`` (default 10) the clean parameters get independent Gaussian noise of std
 ``sigma = R / (2^E - 1)`` on every weight of the chosen group (:mod:`hybridcv.noise.groups`;
 the other leaves get 32 bits), and the whole training and validation sets are evaluated. The
-``(n_bits, D)`` grid of networks is one jitted program, ``vmap`` over draws inside ``vmap`` over
-bits (optionally ``lax.map`` over chunks of bits to bound memory); no Python loop over draws.
+``(n_bits, D)`` grid of networks is one jitted program, a single ``vmap`` over the flattened
+(bits x draws) product (optionally ``lax.map`` over chunks of bits to bound memory); no Python
+loop over draws or bits. The parameter group enters as a traced mask, so every group of one
+network shares one compilation.
 
 **Noise draws.** By default (``common_noise=True``) draw ``d`` uses the same standard-normal
 direction ``z_d`` at every ENOB and only its scale ``sigma(E)`` changes (common random numbers).
@@ -43,7 +45,7 @@ import numpy as np
 from hybridcv.models.network import forward
 from hybridcv.models.spec import HybridSpec, Spec
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits
-from hybridcv.noise.groups import check_group, sigma_tree
+from hybridcv.noise.groups import check_group, group_mask, masked_sigma_tree
 from hybridcv.noise.perturb import perturb
 
 DEFAULT_BITS_MIN = 0.5
@@ -83,6 +85,27 @@ def draw_keys(key: jax.Array, n_bits: int, draws: int, common_noise: bool = True
     return jax.vmap(lambda i: jax.vmap(lambda k: jax.random.fold_in(k, i))(base))(idx)
 
 
+#: Fock amplitudes (networks x samples x cutoff^modes) one batch may hold in ``bits_chunk="auto"``
+#: mode: 2^27 complex64 values = 1 GiB per state-sized intermediate.
+AUTO_CHUNK_AMPLITUDES = 2 ** 27
+
+
+def auto_bits_chunk(spec: Spec, n_samples: int, n_bits: int, draws: int,
+                    budget: int = AUTO_CHUNK_AMPLITUDES) -> int | None:
+    """ENOB values per batch so that a batch's states stay under ``budget`` amplitudes;
+    ``None`` (one batch) when the whole grid fits, always for a classical network.
+
+    Network A (M=2, cutoff 11): 200 networks x 1000 samples x 121 = 2.4e7, one batch; M=4,
+    cutoff 11 with 10 draws: one ENOB value per batch.
+    """
+    if not isinstance(spec, HybridSpec):
+        return None
+    per_bits = draws * n_samples * spec.cutoff ** spec.modes
+    if per_bits * n_bits <= budget:
+        return None
+    return max(1, budget // per_bits)
+
+
 def _split_accuracies(spec: Spec, params: Any, x: jax.Array, y: jax.Array, a_max: float | None,
                       n_train: int) -> jax.Array:
     """``[train accuracy, val accuracy]`` of one network on the concatenated sets."""
@@ -91,34 +114,41 @@ def _split_accuracies(spec: Spec, params: Any, x: jax.Array, y: jax.Array, a_max
     return jnp.stack([jnp.mean(hit[:n_train]), jnp.mean(hit[n_train:])])
 
 
-@functools.partial(jax.jit, static_argnames=("spec", "a_max", "group", "other_bits", "n_train",
-                                             "bits_chunk"))
-def _grid(spec: Spec, a_max: float | None, group: str, other_bits: float, n_train: int,
-          bits_chunk: int | None, params: Any, keys: jax.Array, bits: jax.Array, x: jax.Array,
+@functools.partial(jax.jit, static_argnames=("spec", "a_max", "n_train", "bits_chunk"))
+def _grid(spec: Spec, a_max: float | None, n_train: int, bits_chunk: int | None, params: Any,
+          mask: Any, other_bits: jax.Array, keys: jax.Array, bits: jax.Array, x: jax.Array,
           y: jax.Array) -> tuple[jax.Array, jax.Array]:
+    # the group enters as a traced 0/1 mask: one compiled program per (spec, data, grid shape)
     clean = _split_accuracies(spec, params, x, y, a_max, n_train)
 
     def one(b, k):
-        noisy = perturb(k, params, sigma_tree(params, b, group, other_bits))
+        noisy = perturb(k, params, masked_sigma_tree(params, b, mask, other_bits))
         return _split_accuracies(spec, noisy, x, y, a_max, n_train)
 
-    over_draws = jax.vmap(one, in_axes=(None, 0))
+    # one vmap over the flattened (bits, draws) product: the same program as vmap over draws
+    # inside vmap over bits, but it compiled about 1.5-2x faster on XLA:CPU in our measurements
+    n_bits, draws = keys.shape[0], keys.shape[1]
+    flat_bits = jnp.repeat(bits, draws)
+    flat_keys = keys.reshape(n_bits * draws, *keys.shape[2:])
     if bits_chunk is None:
-        grid = jax.vmap(over_draws)(bits, keys)
+        flat = jax.vmap(one)(flat_bits, flat_keys)
     else:
-        grid = jax.lax.map(lambda bk: over_draws(*bk), (bits, keys), batch_size=bits_chunk)
+        flat = jax.lax.map(lambda bk: one(*bk), (flat_bits, flat_keys),
+                           batch_size=bits_chunk * draws)
+    grid = flat.reshape(n_bits, draws, -1)
     return clean, grid
 
 
 def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_train: Any,
                      y_train: Any, x_val: Any, y_val: Any, a_max: float | None = None,
                      group: str = "all", other_bits: float = NOISELESS_BITS,
-                     bits_chunk: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+                     bits_chunk: int | str | None = "auto") -> tuple[np.ndarray, np.ndarray]:
     """The jitted core: ``(clean (2,), grid (n_bits, draws, 2))`` accuracies, last axis
     ``[train, val]``, for noise keys ``keys (n_bits, draws)`` and ENOB values ``bits (n_bits,)``.
 
     ``bits_chunk`` evaluates that many ENOB values at a time (``lax.map``; less memory, same
-    result); ``None`` vmaps the whole grid at once.
+    result); ``None`` vmaps the whole grid at once; ``"auto"`` (default) picks
+    :func:`auto_bits_chunk`.
     """
     bits_arr = np.asarray(bits, dtype=np.float64)
     if bits_arr.ndim != 1 or bits_arr.size == 0:
@@ -129,15 +159,23 @@ def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_trai
     if keys.shape[0] != bits_arr.size:
         raise ValueError(f"keys must have shape (n_bits={bits_arr.size}, draws), got "
                          f"{tuple(keys.shape)}")
-    if bits_chunk is not None and (not isinstance(bits_chunk, int) or bits_chunk < 1):
-        raise ValueError(f"bits_chunk must be None or an int >= 1, got {bits_chunk!r}")
+    if bits_chunk == "auto":
+        n = int(np.shape(x_train)[0]) + int(np.shape(x_val)[0])
+        bits_chunk = auto_bits_chunk(spec, n, bits_arr.size, int(keys.shape[1]))
+    if bits_chunk is not None and (isinstance(bits_chunk, bool) or not isinstance(bits_chunk, int)
+                                   or bits_chunk < 1):
+        raise ValueError(f"bits_chunk must be None, 'auto' or an int >= 1, got {bits_chunk!r}")
+    if bits_chunk is not None and bits_chunk >= bits_arr.size:
+        bits_chunk = None
     if isinstance(spec, HybridSpec) and a_max is None:
         raise ValueError("a hybrid network needs its resolved a_max")
-    params = jax.tree_util.tree_map(lambda a: jnp.asarray(a, jnp.float32), params)
+    params = jax.tree_util.tree_map(jnp.asarray, params)
     x = jnp.concatenate([jnp.asarray(x_train, jnp.float32), jnp.asarray(x_val, jnp.float32)])
     y = jnp.concatenate([jnp.asarray(y_train), jnp.asarray(y_val)])
-    clean, grid = _grid(spec, None if a_max is None else float(a_max), group, float(other_bits),
-                        int(np.shape(x_train)[0]), bits_chunk, params, keys,
+    mask = jax.tree_util.tree_map(lambda m: jnp.asarray(m, jnp.float32),
+                                  group_mask(params, group))
+    clean, grid = _grid(spec, None if a_max is None else float(a_max), int(np.shape(x_train)[0]),
+                        bits_chunk, params, mask, jnp.asarray(other_bits, jnp.float32), keys,
                         jnp.asarray(bits_arr, jnp.float32), x, y)
     return np.asarray(clean, np.float64), np.asarray(grid, np.float64)
 
@@ -256,7 +294,7 @@ def robustness_curve(key: jax.Array, spec: Spec, params: Any, data: Any,
                      bits: Sequence[float] | np.ndarray = DEFAULT_BITS,
                      draws: int = DEFAULT_DRAWS, group: str = "all",
                      a_max: float | None = None, other_bits: float = NOISELESS_BITS,
-                     common_noise: bool = True, bits_chunk: int | None = None,
+                     common_noise: bool = True, bits_chunk: int | str | None = "auto",
                      meta: dict[str, Any] | None = None) -> RobustnessCurve:
     """Validation and training accuracy of ``params`` over the ENOB grid ``bits`` x ``draws``.
 

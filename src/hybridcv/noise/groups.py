@@ -32,7 +32,6 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
-import numpy as np
 
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits, sigma_unit
 
@@ -128,23 +127,32 @@ def param_ranges(params: Any) -> Any:
     return jax.tree_util.tree_map_with_path(one, params)
 
 
+def masked_sigma_tree(params: Any, bits: Any, mask: Any,
+                      other_bits: Any = NOISELESS_BITS) -> Any:
+    """:func:`sigma_tree` for a given ``mask`` pytree (bools or 0/1 arrays, one per leaf, as
+    :func:`group_mask` gives): ``R * where(mask, 1/(2^bits - 1), 1/(2^other_bits - 1))``.
+
+    Every argument may be traced, so one compiled program serves every group.
+    """
+    ranges = param_ranges(params)
+    inside = sigma_unit(jnp.asarray(bits, jnp.float32))
+    outside = sigma_unit(jnp.asarray(other_bits, jnp.float32))  # inf -> 0
+
+    def one(r, m):
+        return r * jnp.where(jnp.asarray(m), inside, outside).astype(r.dtype)
+
+    return jax.tree_util.tree_map(one, ranges, mask)
+
+
 def sigma_tree(params: Any, bits: Any, group: str = "all",
                other_bits: float = NOISELESS_BITS) -> Any:
     """Pytree of scalar noise levels ``sigma = R / (2^E - 1)`` per leaf (paper Eq. 2).
 
     Leaves of ``group`` get ``E = bits``, every other leaf ``E = other_bits`` (default 32, the
-    paper's choice; ``math.inf`` gives exactly 0). ``bits`` may be a JAX tracer (for ``vmap``
-    over an ENOB grid). ``ValueError`` for ``bits <= 0``, ``other_bits <= 0`` or an unknown
-    group.
+    paper's choice; ``math.inf`` gives exactly 0). ``bits`` must be a scalar and may be a JAX
+    tracer (for ``vmap`` over an ENOB grid). ``ValueError`` for ``bits <= 0``,
+    ``other_bits <= 0`` or an unknown group.
     """
     check_bits(bits)
     check_bits(other_bits, "other_bits")
-    mask = group_mask(params, group)
-    ranges = param_ranges(params)
-    inside = sigma_unit(jnp.asarray(bits, jnp.float32))
-    outside = jnp.asarray(float(sigma_unit(np.float64(other_bits))), jnp.float32)  # inf -> 0
-
-    def one(r, m):
-        return r * (inside if m else outside).astype(r.dtype)
-
-    return jax.tree_util.tree_map(one, ranges, mask)
+    return masked_sigma_tree(params, bits, group_mask(params, group), other_bits)

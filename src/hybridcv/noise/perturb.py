@@ -1,9 +1,9 @@
 """Perturbing a trained parameter pytree with independent Gaussian noise (paper-spec §8).
 
 ``perturb(key, params, sigmas) = params + sigmas * z`` with ``z ~ N(0, 1)`` drawn independently
-for every scalar weight (one subkey per leaf, split from ``key`` in leaf order). Nothing is
-clipped afterwards: the dense layers' [-1, 1] clip is a training constraint, while the noise
-models the hardware's error on the programmed value (as the authors' code does).
+for every scalar weight (one flat draw from ``key``, cut into the leaves in pytree order).
+Nothing is clipped afterwards: the dense layers' [-1, 1] clip is a training constraint, while
+the noise models the hardware's error on the programmed value (as the authors' code does).
 """
 
 from __future__ import annotations
@@ -12,14 +12,26 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 
 def standard_normal_like(key: jax.Array, params: Any) -> Any:
-    """A pytree like ``params`` of independent ``N(0, 1)`` draws (one subkey per leaf)."""
+    """A pytree like ``params`` of independent ``N(0, 1)`` draws.
+
+    One flat vector of ``sum(leaf.size)`` normals is drawn from ``key`` and cut into the leaves
+    in ``tree_flatten`` order (a flat draw compiles several times faster on XLA:CPU than one
+    multi-dimensional draw per leaf).
+    """
     leaves, treedef = jax.tree_util.tree_flatten(params)
-    keys = jax.random.split(key, len(leaves))
-    draws = [jax.random.normal(k, jnp.shape(leaf), jnp.result_type(leaf))
-             for k, leaf in zip(keys, leaves, strict=True)]
+    if not leaves:
+        return params
+    sizes = [int(np.prod(jnp.shape(leaf), dtype=np.int64)) for leaf in leaves]
+    dtype = jnp.result_type(*leaves)
+    flat = jax.random.normal(key, (sum(sizes),), dtype)
+    draws, start = [], 0
+    for leaf, n in zip(leaves, sizes, strict=True):
+        draws.append(flat[start:start + n].reshape(jnp.shape(leaf)).astype(jnp.result_type(leaf)))
+        start += n
     return jax.tree_util.tree_unflatten(treedef, draws)
 
 
