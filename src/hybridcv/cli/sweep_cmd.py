@@ -61,7 +61,7 @@ exit status: 0 success, 1 some tasks failed (see 'sweep status'), 2 bad input,
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``sweep`` subparser (``run``, ``status``, ``collect``) and set ``func``."""
+    """Add the ``sweep`` subparser (``run``, ``status``, ``collect``) and set ``func=run``."""
     p = subparsers.add_parser(
         NAME, help="run a study of many networks, show its status, collect its table",
         description=DESCRIPTION, epilog=EPILOG,
@@ -105,11 +105,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="print the study and the tasks that would run, train nothing")
     o.add_argument("--force", action="store_true",
                    help="replace the manifest of a folder holding another study definition")
-    o.add_argument("--no-progress", action="store_true", help="no progress bar")
+    bar = o.add_mutually_exclusive_group()
+    bar.add_argument("--progress", action="store_true",
+                     help="always draw the progress bar (default: only on a terminal)")
+    bar.add_argument("--no-progress", action="store_true", help="no progress bar")
     o.add_argument("--no-compile-cache", action="store_true",
                    help="do not use JAX's persistent compilation cache "
                         "(default: under $HYBRIDCV_CACHE_DIR or ~/.cache/hybridcv)")
-    r.set_defaults(func=run_run)
+    r.set_defaults(func=run)
 
     st = sub.add_parser("status", help="done / pending / failed runs per size",
                         description="Show done / pending / failed runs per size of a study "
@@ -117,7 +120,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                     "rerun retries it.")
     st.add_argument("dir", metavar="DIR", help="study folder (or a study file: its output)")
     st.add_argument("--json", action="store_true", help="print JSON instead of a table")
-    st.set_defaults(func=run_status)
+    st.set_defaults(func=run)
 
     c = sub.add_parser("collect", help="write the table of all runs (Parquet and CSV)",
                        description="Write one table of every run in a study folder, a row per "
@@ -127,9 +130,10 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     c.add_argument("dir", metavar="DIR", help="study folder")
     c.add_argument("--output", "-o", metavar="PREFIX",
                    help="write PREFIX.parquet / PREFIX.csv (default DIR/results)")
-    c.add_argument("--format", default="parquet,csv", metavar="LIST",
-                   help="comma-separated: parquet, csv (default both)")
-    c.set_defaults(func=run_collect)
+    c.add_argument("--format", default=None, metavar="LIST",
+                   help="comma-separated: parquet, csv (default both; CSV only, with a note, "
+                        "where pyarrow is not installed)")
+    c.set_defaults(func=run)
     return p
 
 
@@ -209,7 +213,8 @@ def run_run(args: argparse.Namespace) -> int:
         result = run_study(study, study.output, executor=executor, workers=args.workers,
                            scheduler=args.scheduler, scheduler_file=args.scheduler_file,
                            slurm=slurm, shard=shard,
-                           progress=False if args.no_progress else None,
+                           progress=False if args.no_progress else True if args.progress
+                           else None,
                            compile_cache=compile_cache, force=args.force, on_plan=on_plan)
     except MissingDependencyError as exc:
         print(f"hybridcv: error: {exc}", file=sys.stderr)
@@ -236,6 +241,15 @@ def run_status(args: argparse.Namespace) -> int:
 def run_collect(args: argparse.Namespace) -> int:
     from hybridcv.sweep.results import collect_table, write_table
 
+    if args.format is None:
+        try:
+            import pyarrow  # noqa: F401
+
+            args.format = "parquet,csv"
+        except ImportError:
+            print("hybridcv: pyarrow is not installed (install hybridcv[parquet]); writing CSV "
+                  "only", file=sys.stderr)
+            args.format = "csv"
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     bad = [f for f in formats if f not in ("parquet", "csv")]
     if bad or not formats:
@@ -247,4 +261,9 @@ def run_collect(args: argparse.Namespace) -> int:
     return 0
 
 
-run = run_run
+ACTIONS = {"run": run_run, "status": run_status, "collect": run_collect}
+
+
+def run(args: argparse.Namespace) -> int:
+    """Execute ``hybridcv sweep ACTION``; returns the exit code."""
+    return ACTIONS[args.sweep_command](args)

@@ -62,7 +62,7 @@ def make_slurm_cluster(slurm: SlurmOptions, log_dir: Path | None = None) -> Any:
         cores=1, processes=1, job_cpu=slurm.cores, memory=slurm.memory,
         walltime=slurm.walltime, job_extra_directives=directives,
         job_script_prologue=list(slurm.prologue), python=slurm.python,
-        name="hybridcv", silence_logs="error",
+        job_name="hybridcv", silence_logs="error",
     )
     if slurm.queue:
         kw["queue"] = slurm.queue

@@ -10,7 +10,8 @@ atomically, into the study folder. So:
 
 Executors (:func:`run_study`):
 
-``local``     (default) tasks one after another in this process;
+``local``     (default) tasks one after another in this process, cheapest first (so the first
+              hours of a long study already cover most of its networks);
 ``dask``      a Dask cluster: ``workers=N`` starts a ``LocalCluster`` (N processes, one thread
               each), ``scheduler="tcp://host:port"`` or ``scheduler_file=F`` joins one;
 ``slurm``     a ``dask_jobqueue.SLURMCluster`` of ``workers`` jobs (:class:`SlurmOptions`).
@@ -220,7 +221,8 @@ class _Bar:
 # ---- running ----------------------------------------------------------------------------------
 def _run_local(todo: list[tuple[Task, dict, int]], bar: _Bar, result: SweepResult,
                study_dir: Path) -> None:
-    for task, payload, n_missing in todo:
+    order = sorted(range(len(todo)), key=lambda k: (todo[k][0].cost, k))
+    for task, payload, n_missing in (todo[k] for k in order):
         base = bar.value
 
         def step(done: float, base: float = base) -> None:
@@ -255,6 +257,11 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor {executor!r} not in {list(EXECUTORS)}")
+    if executor != "local":  # fail before touching anything when the extra is missing
+        from hybridcv.sweep import dask_executor
+
+        (dask_executor.import_jobqueue if executor == "slurm" else
+         dask_executor.import_distributed)()
     t0 = time.perf_counter()
     out_dir = ensure_writable_dir(study_dir if study_dir is not None else study.output)
     write_manifest(study, out_dir, force=force)

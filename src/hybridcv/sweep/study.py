@@ -24,11 +24,11 @@ A study file (``configs/paper.toml`` is the paper's study, paper-spec §4 and A8
     # hybrid spec options: a_max, encoding_order, amplitude_init, legacy_block_scaling, dtype
     # classical spec options: input_activation
 
-Every (kind, modes, layers, cutoff) may appear in one group only. A **task** is one size x a chunk of
-at most ``chunk_size`` of its seeds, trained as one vmapped ensemble; a **run** is one network (one
-size and one seed), identified by :func:`hybridcv.sweep.store.run_id` of its spec, training config
-and seed. Loading validates everything and raises ``ValueError``/``TypeError`` naming the file, the
-key and the allowed values.
+Every (kind, modes, layers, cutoff) may appear in one group only. A **task** is one size x a chunk
+of at most ``chunk_size`` of its seeds, trained as one vmapped ensemble; a **run** is one network
+(one size and one seed), identified by :func:`hybridcv.sweep.store.run_id` of its spec, training
+config and seed. Loading validates everything and raises ``ValueError``/``TypeError`` naming the
+file, the key and the allowed values.
 """
 
 from __future__ import annotations
