@@ -34,6 +34,7 @@ from hybridcv.models.network import clip_params, forward, init_params, l1_amplit
 from hybridcv.models.spec import Spec
 
 EPS_PROB = 1e-7  # Keras clips probabilities to [eps, 1 - eps] inside the cross-entropy
+GRADIENTS = ("autodiff", "parameter_shift")
 
 
 @dataclass(frozen=True)
@@ -45,8 +46,13 @@ class TrainConfig:
     learning_rate: float = 1e-3
     l1: float = 0.01
     adam_eps: float = 1e-7
+    #: "autodiff" (backprop through the simulation) or "parameter_shift" (the quantum layer's
+    #: gradient from shifted circuits only, as on hardware; hybridcv.train.param_shift)
+    gradient: str = "autodiff"
 
     def __post_init__(self) -> None:
+        if self.gradient not in GRADIENTS:
+            raise ValueError(f"gradient {self.gradient!r} not in {list(GRADIENTS)}")
         check_positive_int("epochs", self.epochs)
         check_positive_int("batch_size", self.batch_size)
         for name in ("learning_rate", "adam_eps"):
@@ -57,7 +63,10 @@ class TrainConfig:
             raise ValueError(f"l1 must be a finite number >= 0, got {self.l1!r}")
 
     def to_dict(self) -> dict[str, Any]:
-        return asdict(self)
+        d = asdict(self)
+        if d["gradient"] == "autodiff":  # the default stays out: existing run ids are unchanged
+            del d["gradient"]
+        return d
 
 
 class Data(NamedTuple):
@@ -107,6 +116,13 @@ class Trainer:
         self.optimizer = make_optimizer(config)
         self.param_noise = param_noise
         self._forward = forward_fn or (lambda p, x, key: forward(spec, p, x, a_max))
+        if config.gradient == "parameter_shift":
+            if forward_fn is not None or getattr(spec, "kind", None) != "hybrid":
+                raise ValueError("gradient='parameter_shift' needs a hybrid spec and the "
+                                 "model's own forward pass (no forward_fn)")
+            from hybridcv.train.param_shift import parameter_shift_forward
+
+            self._forward = lambda p, x, key: parameter_shift_forward(spec, p, x, a_max)
         n = int(data.x_train.shape[0])
         self.n_steps = -(-n // config.batch_size)
         self._epoch = jax.jit(jax.vmap(self._epoch_one, in_axes=(0, None)))

@@ -1,0 +1,127 @@
+"""``hybridcv export`` / ``hybridcv import``: a trained hybrid run to Strawberry Fields Blackbird
+or PennyLane weight arrays, and back."""
+
+from __future__ import annotations
+
+import argparse
+import json
+
+EXPORT_HELP = """\
+Write the quantum part of one trained hybrid run as a Strawberry Fields Blackbird program
+(circuit.xbb: the encoding as free parameters {enc<m>_<key>}; with --sample also
+circuit_sample<i>.xbb with the encoding of that input filled in) or as PennyLane
+CVNeuralNetLayers weight arrays (cv_layers.npz, PennyLane's names and shapes; with --sample
+also encoding_sample<i>.npz), plus the classical layers (classical.npz), manifest.json (spec,
+a_max, encoding order and scale, run id) and README.txt (how to run it there).
+
+SOURCE is a run record (.json), a folder of records (runs/*.json) or a study folder; pick one
+run with --seed or --run-id when it holds several.
+
+examples:
+  hybridcv export runs/A --seed 0 --format blackbird --sample 0 --out export/A0
+  hybridcv export runs/A/runs/3f2a9c0d1e2b4a5c.json --format pennylane --out export/A0-pl
+  hybridcv import export/A0                   # reload it and score the validation set
+"""
+
+IMPORT_HELP = """\
+Load an export folder written by "hybridcv export" (either format), rebuild the network and
+report its accuracy on the paper's validation set; if the export holds a sample, check that the
+rebuilt network reproduces the stored probabilities for it exactly.
+
+Exit status 0 when everything loads (and the sample matches), 1 if the sample's probabilities
+differ, 2 for bad input.
+
+example:
+  hybridcv import export/A0 [--json]
+"""
+
+
+def register(subparsers: argparse._SubParsersAction) -> None:
+    p = subparsers.add_parser("export", help="export a trained hybrid run (Blackbird, PennyLane)",
+                              description=EXPORT_HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("source", metavar="SOURCE", help="record .json, run folder or study folder")
+    p.add_argument("--format", required=True, choices=["blackbird", "pennylane"])
+    p.add_argument("--out", required=True, help="output folder (created)")
+    sel = p.add_mutually_exclusive_group()
+    sel.add_argument("--seed", type=int, default=None, help="pick the run with this seed")
+    sel.add_argument("--run-id", default=None, help="pick the run with this id")
+    p.add_argument("--sample", type=int, default=None,
+                   help="also write the circuit with the encoding of this input sample")
+    p.add_argument("--split", default="val", choices=["val", "train"],
+                   help="split that --sample indexes (default val: 300 samples)")
+    p.add_argument("--initial", action="store_true",
+                   help="export the untrained (initial) parameters instead of the final ones")
+    p.add_argument("--measure", action="store_true",
+                   help="Blackbird: write MeasureHomodyne(phi=0.0) statements, not comments")
+    p.set_defaults(func=run_export)
+
+    q = subparsers.add_parser("import", help="reload an export folder and check it",
+                              description=IMPORT_HELP,
+                              formatter_class=argparse.RawDescriptionHelpFormatter)
+    q.add_argument("folder", metavar="FOLDER", help="a folder written by hybridcv export")
+    q.add_argument("--json", action="store_true", help="print a JSON summary")
+    q.set_defaults(func=run_import)
+
+
+def _x64_for(spec_dict: dict) -> None:
+    from hybridcv.cli.common import enable_x64_if
+
+    enable_x64_if(spec_dict.get("dtype", "complex64"))
+
+
+def run_export(args: argparse.Namespace) -> int:
+    from hybridcv.export import export_record, select_record
+
+    record = select_record(args.source, seed=args.seed, run_id=args.run_id)
+    _x64_for(record["spec"])
+    files = export_record(record, args.format, args.out, sample=args.sample, split=args.split,
+                          measure=args.measure,
+                          which="initial_params" if args.initial else "params")
+    print(f"exported run {record.get('run_id')} (seed {record.get('seed')}) as {args.format}:")
+    for f in files:
+        print(f"  {f}")
+    return 0
+
+
+def run_import(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
+    manifest = Path(args.folder) / "manifest.json"
+    if manifest.exists():
+        _x64_for(json.loads(manifest.read_text()).get("spec", {}))
+
+    import numpy as np
+
+    from hybridcv.data import load_dataset
+    from hybridcv.export import load_exported
+    from hybridcv.export.bundle import real_dtype
+
+    net = load_exported(args.folder)
+    rdt = real_dtype(net.spec)
+    ds = load_dataset()
+    probs = net.predict(ds.x_val)
+    summary = {"folder": str(args.folder), "format": net.manifest["format"],
+               "run_id": net.manifest.get("run_id"), "spec": net.spec.to_dict(),
+               "val_acc": float(np.mean(np.argmax(probs, -1) == ds.y_val))}
+    smp = net.manifest.get("sample")
+    if smp is not None:
+        p = net.predict(np.asarray(smp["x"])[None, :])[0]
+        stored = np.asarray(smp["probs"], rdt)
+        summary["sample"] = {"index": smp["index"], "split": smp["split"],
+                             "probs_match": bool(np.array_equal(p, stored)),
+                             "max_abs_diff": float(np.max(np.abs(p - stored)))}
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(f"{summary['format']} export of run {summary['run_id']}: "
+              f"{net.spec.modes} mode(s), {net.spec.layers} layer(s), cutoff {net.spec.cutoff}; "
+              f"validation accuracy {summary['val_acc']:.3f}")
+        if "sample" in summary:
+            s = summary["sample"]
+            print(f"sample {s['index']} ({s['split']}): probabilities "
+                  f"{'reproduced exactly' if s['probs_match'] else 'DIFFER'} "
+                  f"(max |diff| {s['max_abs_diff']:.2e})")
+    if "sample" in summary and not summary["sample"]["probs_match"]:
+        return 1
+    return 0
