@@ -90,3 +90,58 @@ class EpochBar:
 
     def close(self) -> None:
         self.bar.close()
+
+
+def add_beyond_args(p: argparse.ArgumentParser) -> None:
+    """``--loss --detector-efficiency --shots --train-noise-bits`` (beyond the paper, issue 6)."""
+    g = p.add_argument_group("beyond the paper: loss, shot noise, noise-aware training")
+    g.add_argument("--loss", type=float, default=None, metavar="ETA",
+                   help="photon-loss transmissivity in [0, 1] after each CV layer (hybrid only; "
+                        "default: lossless)")
+    g.add_argument("--detector-efficiency", type=float, default=None, metavar="ETA",
+                   help="homodyne detection efficiency in [0, 1] (loss before detection; "
+                        "hybrid only; default 1)")
+    g.add_argument("--shots", type=int, default=None, metavar="N",
+                   help="finite-shot homodyne readout: mean of N samples per mode "
+                        "(straight-through gradient; hybrid only; default: exact <x>)")
+    g.add_argument("--train-noise-bits", type=float, default=None, metavar="B",
+                   help="noise-aware training: fresh Gaussian weight noise at B effective bits "
+                        "(paper Eq. 2 ranges) on every step")
+
+
+def beyond_from_args(args: argparse.Namespace, spec, a_max: float | None = None
+                     ) -> tuple[dict, float | None]:
+    """``(kwargs for train_records, resolved a_max)`` from :func:`add_beyond_args` flags: the
+    ``forward_fn``/``param_noise`` hooks, ``options`` (non-default settings only, so they enter
+    the record and its run id) and ``a_max`` (resolved for hybrid specs when a hook needs it).
+    Empty when no flag is set. Loss/shot flags are ignored for classical specs (no photons)."""
+    from hybridcv.models.lossy import trainer_kwargs
+    from hybridcv.models.spec import HybridSpec
+
+    loss = getattr(args, "loss", None)
+    det = getattr(args, "detector_efficiency", None)
+    shots = getattr(args, "shots", None)
+    bits = getattr(args, "train_noise_bits", None)
+    for flag, v in (("--loss", loss), ("--detector-efficiency", det)):
+        if v is not None and not 0.0 <= v <= 1.0:  # also rejects NaN
+            raise ValueError(f"{flag} must be a transmissivity in [0, 1], got {v}")
+    if shots is not None and shots < 1:
+        raise ValueError(f"--shots must be >= 1, got {shots}")
+    if bits is not None and not bits > 0:
+        raise ValueError(f"--train-noise-bits must be > 0 (effective bits), got {bits}")
+    hybrid = isinstance(spec, HybridSpec)
+    if not hybrid:
+        loss = det = shots = None
+    if loss is None and det is None and shots is None and bits is None:
+        return {}, a_max
+    if hybrid and a_max is None:
+        from hybridcv.models.amax import resolve_a_max
+
+        a_max = resolve_a_max(spec)
+    kw, options = trainer_kwargs(spec, a_max, 1.0 if loss is None else loss,
+                                 1.0 if det is None else det, shots, bits)
+    if options:
+        kw["options"] = options
+    if hybrid:
+        kw["a_max"] = a_max
+    return kw, a_max

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import argparse
 
-from hybridcv.cli.common import enable_x64_if
+from hybridcv.cli.common import add_beyond_args, beyond_from_args, enable_x64_if
 
 HELP = """\
 Train network A (hybrid, 2 modes, 1 CV layer, cutoff 11, 120 parameters) and network B
@@ -22,6 +22,10 @@ activations) into --out. About 2 minutes on a 2-core laptop CPU.
 examples:
   hybridcv compare                           # 10 seeds x 200 epochs each, into ./hybridcv-compare
   hybridcv compare --seeds 3 --epochs 50 --out /tmp/quick
+  hybridcv compare --loss 0.8 --shots 100 --train-noise-bits 6 --out /tmp/lossy
+
+--loss, --detector-efficiency and --shots act on network A only (B has no photons);
+--train-noise-bits trains both networks noise-aware.
 """
 
 
@@ -38,6 +42,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--lr", type=float, default=1e-3)
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--l1", type=float, default=0.01)
+    add_beyond_args(p)
     p.add_argument("--out", default="hybridcv-compare", help="output folder")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--quiet", action="store_true")
@@ -105,8 +110,12 @@ def run(args: argparse.Namespace) -> int:
     out = ensure_writable_dir(args.out)
     enable_x64_if(spec_a.dtype)
     seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    rec_a = train_and_store(spec_a, config, seeds, out, args.quiet, desc="A hybrid 120p")
-    rec_b = train_and_store(spec_b, config, seeds, out, args.quiet, desc="B classical 124p")
+    extra_a, _ = beyond_from_args(args, spec_a)
+    extra_b, _ = beyond_from_args(args, spec_b)
+    rec_a = train_and_store(spec_a, config, seeds, out, args.quiet, desc="A hybrid 120p",
+                            **extra_a)
+    rec_b = train_and_store(spec_b, config, seeds, out, args.quiet, desc="B classical 124p",
+                            **extra_b)
     rows = {f"A: hybrid M=2 L=1 D={args.cutoff}": summarize(rec_a),
             "B: classical 8-10-2-4": summarize(rec_b)}
     svm = svm_baseline()

@@ -6,8 +6,10 @@ import argparse
 
 from hybridcv.cli.common import (
     EpochBar,
+    add_beyond_args,
     add_network_args,
     add_train_args,
+    beyond_from_args,
     config_from_args,
     enable_x64_if,
     seeds_from_args,
@@ -23,6 +25,8 @@ versions), plus accuracy curves and output-activation figures.
 examples:
   hybridcv train --kind hybrid --modes 2 --layers 1 --cutoff 11 --seeds 10 --epochs 200 --out runs/A
   hybridcv train --kind classical --modes 2 --layers 1 --seeds 10 --out runs/B
+  hybridcv train --modes 2 --layers 1 --cutoff 11 --loss 0.9 --shots 100 --out runs/A-lossy
+  hybridcv train --modes 2 --layers 1 --train-noise-bits 6 --out runs/A-noise-aware
 """
 
 
@@ -32,6 +36,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     add_network_args(p)
     add_train_args(p)
+    add_beyond_args(p)
     p.add_argument("--out", required=True, help="output folder (created; must be writable)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -46,8 +51,9 @@ def run(args: argparse.Namespace) -> int:
     seeds = seeds_from_args(args)
     out = ensure_writable_dir(args.out)
     enable_x64_if(getattr(spec, "dtype", "complex64"))
+    extra, _ = beyond_from_args(args, spec)
     records = train_and_store(spec, config, seeds, out, quiet=args.quiet,
-                              desc=f"{spec.kind} M={spec.modes} L={spec.layers}")
+                              desc=f"{spec.kind} M={spec.modes} L={spec.layers}", **extra)
     print_summary(records)
     if not args.no_figures:
         from hybridcv.analysis.training_figures import label

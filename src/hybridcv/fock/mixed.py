@@ -66,6 +66,7 @@ def n_modes_of(dm: jax.Array) -> int:
     return (dm.ndim - 1) // 2
 
 
+@jax.jit
 def ket_to_dm(ket: jax.Array) -> jax.Array:
     """``|psi><psi|``: ``(batch, D, .., D)`` -> ``(batch, ket axes.., bra axes..)``."""
     m = ket.ndim - 1
@@ -83,6 +84,7 @@ def product_dm(mode_dms: list[jax.Array]) -> jax.Array:
     return jnp.einsum(",".join(ins) + "->" + out, *mode_dms)
 
 
+@jax.jit
 def to_interleaved(dm: jax.Array) -> jax.Array:
     """Internal ``(batch, n0, n1, .., n0', n1', ..)`` -> reference ``(batch, n0, n0', n1, n1',
     ..)`` (shared/reference/README.md)."""
@@ -108,7 +110,15 @@ def dm_matrix(dm: jax.Array) -> jax.Array:
 # ---- gates ---------------------------------------------------------------------------------
 def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
     """:data:`hybridcv.fock.circuit.Applier` for batched dms: ``U rho U^dag`` as ``U`` on the ket
-    axes and ``U^*`` on the bra axes of ``modes`` (``kind``: ``diag``, ``matrix``, ``blocks``)."""
+    axes and ``U^*`` on the bra axes of ``modes`` (``kind``: ``diag``, ``matrix``, ``blocks``).
+    One compiled program per (kind, modes, shape) for both sides."""
+    if kind not in ("diag", "matrix", "blocks"):
+        raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
+    return _apply_to_dm(state, arr, kind=kind, modes=tuple(int(m) for m in modes))
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "modes"))
+def _apply_to_dm(state: jax.Array, arr: jax.Array, kind: str, modes: tuple[int, ...]):
     m = n_modes_of(state)
     conj = jnp.conj(arr)
     if kind == "diag":
@@ -117,10 +127,8 @@ def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, .
     if kind == "matrix":
         state = apply_matrix(state, arr, axis=modes[0] + 1)
         return apply_matrix(state, conj, axis=m + modes[0] + 1)
-    if kind == "blocks":
-        state = apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
-        return apply_two_mode_blocks(state, conj, axes=(m + modes[0] + 1, m + modes[1] + 1))
-    raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
+    state = apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
+    return apply_two_mode_blocks(state, conj, axes=(m + modes[0] + 1, m + modes[1] + 1))
 
 
 # ---- pure loss -----------------------------------------------------------------------------
@@ -223,31 +231,41 @@ def ket_reduced_dm(ket: jax.Array, mode: int) -> jax.Array:
     return jnp.einsum("bki,bkj->bij", flat, jnp.conj(flat))
 
 
-def _offdiag(rho: jax.Array, shift: int) -> jax.Array:
-    """``sum_n sqrt(n!/(n-shift)!) rho[n, n - shift]`` = ``Tr(a^shift rho)``; ``(..., D, D)``."""
-    d = rho.shape[-1]
-    if d <= shift:
-        return jnp.zeros(rho.shape[:-2], rho.dtype)
-    n = np.arange(shift, d)
-    w = np.sqrt(np.prod([n - j for j in range(shift)], axis=0).astype(np.float64))
-    vals = jnp.diagonal(rho, offset=-shift, axis1=-2, axis2=-1)  # rho[n, n - shift]
-    return vals @ jnp.asarray(w, rho.real.dtype).astype(rho.dtype)
+def _lowering_weights(d: int, shift: int) -> np.ndarray:
+    """``W[n, m] = sqrt(n! / (n - shift)!)`` where ``m = n - shift`` (else 0), so that
+    ``sum(W * rho) = sum_n sqrt(n!/(n-shift)!) rho[n, n - shift] = Tr(a^shift rho)``."""
+    w = np.zeros((d, d))
+    for n in range(shift, d):
+        w[n, n - shift] = np.sqrt(np.prod(np.arange(n - shift + 1, n + 1, dtype=np.float64)))
+    return w
 
 
 def mode_moments(rho: jax.Array) -> dict[str, jax.Array]:
     """Moments of single-mode dms ``(..., D, D)`` (hbar = 2, not divided by the trace):
-    ``trace, quad_x, quad_p, mean_photon, photon_var, quad_x_var, quad_p_var``."""
+    ``trace, quad_x, quad_p, mean_photon, photon_var, quad_x_var, quad_p_var``.
+
+    ``<a> = Tr(a rho)``, ``<a^2>``; ``Var x = sum_n (2n+1) P(n) + 2 Re<a^2> - <x>^2`` and
+    ``Var p = sum_n (2n+1) P(n) - 2 Re<a^2> - <p>^2`` (the (D+5)-space convention of
+    :func:`hybridcv.fock.measure.quad_variances`). Written as weighted sums over ``rho`` (no
+    diagonal gathers), which compile fast.
+    """
     d = rho.shape[-1]
-    probs = jnp.real(jnp.diagonal(rho, axis1=-2, axis2=-1))
-    n = jnp.arange(d, dtype=probs.dtype)
-    a1 = _offdiag(rho, 1)
-    a2 = 2.0 * jnp.real(_offdiag(rho, 2))
+    rdt = rho.real.dtype
+    eye = jnp.asarray(np.eye(d), rdt)
+    probs = jnp.sum(jnp.real(rho) * eye, axis=-1)
+    n = jnp.arange(d, dtype=rdt)
+
+    def weighted(shift):
+        return jnp.sum(rho * jnp.asarray(_lowering_weights(d, shift), rdt), axis=(-2, -1))
+
+    a1 = weighted(1)
+    a2 = 2.0 * jnp.real(weighted(2))
     qx, qp = 2.0 * jnp.real(a1), 2.0 * jnp.imag(a1)
-    diag = probs @ (2.0 * n + 1.0)
-    mean_n = probs @ n
+    diag = jnp.sum(probs * (2.0 * n + 1.0), axis=-1)
+    mean_n = jnp.sum(probs * n, axis=-1)
     return {
         "trace": jnp.sum(probs, axis=-1), "quad_x": qx, "quad_p": qp, "mean_photon": mean_n,
-        "photon_var": probs @ n**2 - mean_n**2,
+        "photon_var": jnp.sum(probs * n**2, axis=-1) - mean_n**2,
         "quad_x_var": diag + a2 - qx**2, "quad_p_var": diag - a2 - qp**2,
     }
 
