@@ -181,7 +181,8 @@ def test_validation_errors_name_the_key(tmp_path, text, message):
 
 
 def test_missing_file_lists_packaged_studies():
-    with pytest.raises(FileNotFoundError, match=r"not found \(packaged studies: paper, paper-subset, smoke\)"):
+    listed = r"not found \(packaged studies: paper, paper-subset, smoke\)"
+    with pytest.raises(FileNotFoundError, match=listed):
         load_study("no-such-study")
 
 
