@@ -38,10 +38,20 @@ def loss_cases() -> list[dict]:
     return load_reference("sf_fock_loss_cases.json")["cases"]
 
 
+def _x64_set_to(value: bool):
+    old = jax.config.jax_enable_x64
+    jax.config.update("jax_enable_x64", value)
+    yield
+    jax.config.update("jax_enable_x64", old)
+
+
 @pytest.fixture
 def x64():
     """Enable 64-bit JAX for one test only (hybridcv itself never flips global settings)."""
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    yield
-    jax.config.update("jax_enable_x64", old)
+    yield from _x64_set_to(True)
+
+
+@pytest.fixture
+def no_x64():
+    """Run one test with 64-bit JAX disabled, whatever the session default is."""
+    yield from _x64_set_to(False)

@@ -27,14 +27,6 @@ OPS = [
 ]
 
 
-@pytest.fixture
-def no_x64():
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", False)
-    yield
-    jax.config.update("jax_enable_x64", old)
-
-
 def _run(capsys, argv: list[str]) -> tuple[int, str, str]:
     rc = main(argv)
     cap = capsys.readouterr()

@@ -27,15 +27,6 @@ from hybridcv.fock import (
 D_OP = {"gate": "Dgate", "params": [0.2, 0.1], "modes": [0]}
 
 
-@pytest.fixture
-def no_x64():
-    """Run one test with 64-bit JAX disabled, whatever the session default is."""
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", False)
-    yield
-    jax.config.update("jax_enable_x64", old)
-
-
 # ---------------------------------------------------------------- simulate: argument checks
 
 
