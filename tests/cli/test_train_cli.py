@@ -80,3 +80,13 @@ def test_output_path_is_a_file(tmp_path, capsys):
     code = main(["train", "--kind", "classical", "--epochs", "1", "--out", str(f), "--quiet"])
     err = capsys.readouterr().err
     assert code == 2 and "output folder" in err and str(f) in err
+
+
+def test_train_with_parameter_shift_gradient(tmp_path):
+    out = tmp_path / "ps"
+    code = main(["train", "--kind", "hybrid", "--modes", "1", "--layers", "1", "--cutoff", "3",
+                 "--a-max", "0.2", "--seeds", "1", "--epochs", "1", "--gradient",
+                 "parameter_shift", "--out", str(out), "--quiet", "--no-figures"])
+    assert code == 0
+    (rec,) = load_records(out)
+    assert rec["train_config"]["gradient"] == "parameter_shift"

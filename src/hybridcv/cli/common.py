@@ -34,6 +34,9 @@ def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 1
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--l1", type=float, default=0.01,
                    help="L1 coefficient on CV-layer r and a (default 0.01)")
+    p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
+                   help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
+                        "hardware-compatible shift rules; much slower in simulation)")
 
 
 def spec_from_args(args: argparse.Namespace, kind: str | None = None):
@@ -54,7 +57,7 @@ def config_from_args(args: argparse.Namespace):
     from hybridcv.train.loop import TrainConfig
 
     return TrainConfig(epochs=args.epochs, batch_size=args.batch_size, learning_rate=args.lr,
-                       l1=args.l1)
+                       l1=args.l1, gradient=getattr(args, "gradient", "autodiff"))
 
 
 def seeds_from_args(args: argparse.Namespace) -> list[int]:
