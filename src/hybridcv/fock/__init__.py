@@ -33,10 +33,18 @@ from hybridcv.fock.measure import (
     quad_x_all,
     trace,
 )
+from hybridcv.fock.mixed import (
+    apply_loss,
+    homodyne_density,
+    ket_to_dm,
+    loss_kraus,
+    sample_homodyne,
+)
 from hybridcv.fock.simulate import SimulationResult, parse_ops, simulate
 
 __all__ = [
-    "Op", "SimulationResult", "apply_diagonal", "apply_matrix", "apply_to_ket",
+    "Op", "SimulationResult", "apply_diagonal", "apply_loss", "homodyne_density", "ket_to_dm",
+    "loss_kraus", "sample_homodyne", "apply_matrix", "apply_to_ket",
     "apply_two_mode_blocks", "beamsplitter", "beamsplitter_blocks", "coherent_column",
     "cv_layer_ops", "displacement", "fock_probabilities", "hybrid_encoding_ops",
     "interferometer_ops", "kerr", "kerr_diag", "mean_photon", "parse_ops", "photon_variance",
