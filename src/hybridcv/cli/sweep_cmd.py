@@ -75,6 +75,15 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="study TOML file, or the name of a packaged study (paper, smoke)")
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the file's 'output')")
+    b = r.add_argument_group("beyond the paper (override the study's [beyond] table; they enter "
+                             "every record's options and run id)")
+    b.add_argument("--loss", type=float, metavar="ETA",
+                   help="photon-loss transmissivity after each CV layer (hybrid nets)")
+    b.add_argument("--detector-efficiency", type=float, metavar="ETA",
+                   help="homodyne detection efficiency (hybrid nets)")
+    b.add_argument("--shots", type=int, metavar="N", help="finite-shot homodyne readout")
+    b.add_argument("--train-noise-bits", type=float, metavar="B",
+                   help="noise-aware training: Gaussian weight noise at B effective bits")
     g = r.add_argument_group("executors")
     g.add_argument("--workers", "-w", type=int, metavar="N",
                    help="Dask LocalCluster of N worker processes (with --slurm: N jobs)")
@@ -173,6 +182,8 @@ def run_run(args: argparse.Namespace) -> int:
     study = load_study(args.study)
     if args.output:
         study = study.with_output(args.output)
+    study = study.with_beyond(loss=args.loss, detector_efficiency=args.detector_efficiency,
+                              shots=args.shots, train_noise_bits=args.train_noise_bits)
     shard = parse_shard(args.shard) if args.shard else None
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")

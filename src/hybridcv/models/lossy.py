@@ -218,17 +218,17 @@ def make_param_noise(bits: float, group: str = "all") -> Callable:
     return param_noise
 
 
-def trainer_kwargs(spec: Spec, a_max: float | None, loss: float = 1.0,
-                   detector_efficiency: float = 1.0, shots: int | None = None,
-                   train_noise_bits: float | None = None) -> tuple[dict, dict]:
-    """``(trainer_kwargs, options)`` for :func:`hybridcv.train.run.train_records`: the
-    ``forward_fn``/``param_noise`` hooks and the record options (only non-default settings, so
-    an ideal run keeps its plain run id)."""
-    kwargs: dict[str, Any] = {}
+BEYOND_KEYS = ("loss", "detector_efficiency", "shots", "train_noise_bits")
+
+
+def record_options(kind: str, loss: float = 1.0, detector_efficiency: float = 1.0,
+                   shots: int | None = None, train_noise_bits: float | None = None) -> dict:
+    """The non-default beyond-the-paper settings of a run, as stored in its record and hashed
+    into its run id (an ideal run keeps its plain run id). Loss, detector efficiency and shots
+    act on hybrid networks only; weight noise during training on both kinds."""
     options: dict[str, Any] = {}
-    model = LossModel(loss, 1.0, detector_efficiency, shots)
-    if not model.ideal:
-        kwargs["forward_fn"] = make_forward(spec, a_max, loss, detector_efficiency, shots)
+    if kind == "hybrid":
+        model = LossModel(loss, 1.0, detector_efficiency, shots)
         if model.layer_eta < 1.0:
             options["loss"] = model.layer_eta
         if model.detector_efficiency < 1.0:
@@ -236,8 +236,27 @@ def trainer_kwargs(spec: Spec, a_max: float | None, loss: float = 1.0,
         if model.shots is not None:
             options["shots"] = model.shots
     if train_noise_bits is not None:
-        kwargs["param_noise"] = make_param_noise(train_noise_bits)
+        if isinstance(train_noise_bits, bool) or not isinstance(train_noise_bits, (int, float)) \
+                or not train_noise_bits > 0:
+            raise ValueError(f"train_noise_bits must be a number > 0, got {train_noise_bits!r}")
         options["train_noise_bits"] = float(train_noise_bits)
+    return options
+
+
+def trainer_kwargs(spec: Spec, a_max: float | None, loss: float = 1.0,
+                   detector_efficiency: float = 1.0, shots: int | None = None,
+                   train_noise_bits: float | None = None) -> tuple[dict, dict]:
+    """``(trainer_kwargs, options)`` for :func:`hybridcv.train.run.train_records`: the
+    ``forward_fn``/``param_noise`` hooks and the record options (only non-default settings, so
+    an ideal run keeps its plain run id)."""
+    kwargs: dict[str, Any] = {}
+    model = LossModel(loss, 1.0, detector_efficiency, shots)
+    if not model.ideal:
+        kwargs["forward_fn"] = make_forward(spec, a_max, loss, detector_efficiency, shots)
+    if train_noise_bits is not None:
+        kwargs["param_noise"] = make_param_noise(train_noise_bits)
+    kind = "hybrid" if model.ideal else getattr(spec, "kind", "hybrid")
+    options = record_options(kind, loss, detector_efficiency, shots, train_noise_bits)
     return kwargs, options
 
 

@@ -59,7 +59,7 @@ __all__ = [
 
 KINDS = ("hybrid", "classical")
 DEFAULT_CHUNK_SIZE = 10
-TOP_KEYS = ("name", "description", "output", "chunk_size", "train", "group")
+TOP_KEYS = ("name", "description", "output", "chunk_size", "train", "beyond", "group")
 GROUP_KEYS = ("kind", "modes", "layers", "cutoffs", "seeds", "chunk_size")
 SPEC_OPTIONS: dict[str, tuple[str, ...]] = {
     "hybrid": ("a_max", "encoding_order", "amplitude_init", "legacy_block_scaling", "dtype"),
@@ -166,6 +166,17 @@ class Study:
     chunk_size: int = DEFAULT_CHUNK_SIZE
     description: str = ""
     source: str | None = field(default=None, compare=False)
+    #: beyond-the-paper settings for every run (``[beyond]``: loss, detector_efficiency, shots,
+    #: train_noise_bits); they enter the records' options and run ids
+    beyond: tuple[tuple[str, Any], ...] = ()
+
+    def run_options(self, kind: str) -> dict[str, Any] | None:
+        """The record options of a run of ``kind`` in this study (None for a plain run)."""
+        if not self.beyond:
+            return None
+        from hybridcv.models.lossy import record_options
+
+        return record_options(kind, **dict(self.beyond)) or None
 
     @property
     def kinds(self) -> tuple[str, ...]:
@@ -188,7 +199,9 @@ class Study:
             for i in range(0, len(size.seeds), size.chunk_size):
                 chunk = size.seeds[i:i + size.chunk_size]
                 tid = f"{size.label}-s{chunk[0]}" + (f"-{chunk[-1]}" if len(chunk) > 1 else "")
-                out.append(Task(tid, size, chunk, tuple(run_id(spec, train, s) for s in chunk)))
+                opts = self.run_options(size.kind)
+                out.append(Task(tid, size, chunk,
+                                tuple(run_id(spec, train, s, opts) for s in chunk)))
         return out
 
     def runs(self) -> list[Run]:
@@ -203,12 +216,20 @@ class Study:
 
     def with_output(self, output: str | Path) -> Study:
         return Study(self.name, self.sizes, self.train, Path(output), self.chunk_size,
-                     self.description, self.source)
+                     self.description, self.source, self.beyond)
+
+    def with_beyond(self, **settings: Any) -> Study:
+        """The same study with beyond-the-paper settings merged in (None values ignored)."""
+        merged = dict(self.beyond)
+        merged.update({k: v for k, v in settings.items() if v is not None})
+        return Study(self.name, self.sizes, self.train, self.output, self.chunk_size,
+                     self.description, self.source, _beyond("beyond", merged))
 
     def to_dict(self) -> dict[str, Any]:
         """The study in the TOML schema (one group per size); ``study_from_dict`` inverts it."""
         return {"name": self.name, "description": self.description, "output": str(self.output),
                 "chunk_size": self.chunk_size, "train": self.train.to_dict(),
+                **({"beyond": dict(self.beyond)} if self.beyond else {}),
                 "group": [s.to_dict() for s in self.sizes]}
 
     def definition(self) -> dict[str, Any]:
@@ -230,6 +251,21 @@ class Study:
 # ---- validation ------------------------------------------------------------------------------
 def _fail(where: str, msg: str) -> ValueError:
     return ValueError(f"{where}: {msg}")
+
+
+def _beyond(where: str, d: Any) -> tuple[tuple[str, Any], ...]:
+    """Validate the ``[beyond]`` table: loss, detector_efficiency (in (0, 1]), shots (int >= 1),
+    train_noise_bits (> 0)."""
+    from hybridcv.models.lossy import BEYOND_KEYS, record_options
+
+    if not isinstance(d, Mapping):
+        raise _fail(where, f"expected a table, got {d!r}")
+    _check_keys(where, d, BEYOND_KEYS)
+    try:
+        record_options("hybrid", **d)
+    except (TypeError, ValueError) as exc:
+        raise _fail(where, str(exc)) from exc
+    return tuple(sorted(d.items()))
 
 
 def _check_keys(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
@@ -358,7 +394,8 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
                                                     f"group[{seen[s.key()]}]")
             seen[s.key()] = i
             sizes.append(s)
-    return Study(name, tuple(sizes), train, Path(output), chunk, description, source)
+    beyond = _beyond(f"{where}: beyond", d.get("beyond", {}))
+    return Study(name, tuple(sizes), train, Path(output), chunk, description, source, beyond)
 
 
 # ---- files and packaged studies --------------------------------------------------------------

@@ -42,6 +42,7 @@ def task_payload(task: Task, study: Study, study_dir: str | os.PathLike,
         "train_config": study.train.to_dict(),
         "seeds": list(task.seeds),
         "run_ids": list(task.run_ids),
+        "beyond": dict(study.beyond),
         "compile_cache": None if compile_cache is None else str(compile_cache),
         "progress_files": bool(progress_files),
     }
@@ -181,8 +182,19 @@ def run_task(payload: dict[str, Any],
             if reporter is not None:
                 reporter(epoch)
 
+        kwargs: dict[str, Any] = {}
+        if payload.get("beyond"):
+            from hybridcv.models.amax import resolve_a_max
+            from hybridcv.models.lossy import trainer_kwargs
+
+            a_max = resolve_a_max(spec) if spec.kind == "hybrid" else None
+            beyond = dict(payload["beyond"])
+            if spec.kind != "hybrid":  # loss and shots act on hybrid networks only
+                beyond = {k: v for k, v in beyond.items() if k == "train_noise_bits"}
+            hooks, opts = trainer_kwargs(spec, a_max, **beyond)
+            kwargs = {**hooks, "a_max": a_max, "options": opts or None}
         records = train_records(spec, config, [s for s, _ in todo], data=_paper_data(),
-                                progress=on_epoch)
+                                progress=on_epoch, **kwargs)
         (Path(study_dir) / RUNS_DIR).mkdir(parents=True, exist_ok=True)
         for rec, (seed, rid) in zip(records, todo, strict=True):
             if rec["run_id"] != rid:
