@@ -12,6 +12,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hybridcv.cli.common import add_beyond_args
+
 NAME = "sweep"
 
 DESCRIPTION = """\
@@ -75,15 +77,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="study TOML file, or the name of a packaged study (paper, smoke)")
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the file's 'output')")
-    b = r.add_argument_group("beyond the paper (override the study's [beyond] table; they enter "
-                             "every record's options and run id)")
-    b.add_argument("--loss", type=float, metavar="ETA",
-                   help="photon-loss transmissivity after each CV layer (hybrid nets)")
-    b.add_argument("--detector-efficiency", type=float, metavar="ETA",
-                   help="homodyne detection efficiency (hybrid nets)")
-    b.add_argument("--shots", type=int, metavar="N", help="finite-shot homodyne readout")
-    b.add_argument("--train-noise-bits", type=float, metavar="B",
-                   help="noise-aware training: Gaussian weight noise at B effective bits")
+    add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
     g = r.add_argument_group("executors")
     g.add_argument("--workers", "-w", type=int, metavar="N",
                    help="Dask LocalCluster of N worker processes (with --slurm: N jobs)")
