@@ -32,12 +32,22 @@ seeds = 3
 
 
 # ---- the shipped studies -----------------------------------------------------------------------
-@pytest.mark.parametrize("name", ["paper", "smoke"])
+@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "configs").glob("*.toml")))
 def test_packaged_copies_are_the_repo_configs(name):
     """One source of truth: src/hybridcv/configs/*.toml are byte copies of configs/*.toml."""
     root = ROOT / "configs" / f"{name}.toml"
     assert packaged_studies()[name].read_text() == root.read_text()
     assert load_study(name) == load_study(root)
+
+
+def test_question_316_study():
+    """The 316-parameter study: the 356-parameter hybrid at the paper's cutoff 5 and at 8."""
+    s = load_study("question-316")
+    assert s.kinds == ("hybrid",)
+    assert s.grid("hybrid") == ((4, 3),)
+    assert s.cutoffs("hybrid", 4, 3) == (5, 8)
+    assert s.n_runs == 20
+    assert s.train == TrainConfig(epochs=200)
 
 
 def test_paper_study_grid():
@@ -181,7 +191,7 @@ def test_validation_errors_name_the_key(tmp_path, text, message):
 
 
 def test_missing_file_lists_packaged_studies():
-    listed = r"not found \(packaged studies: paper, paper-subset, smoke\)"
+    listed = r"not found \(packaged studies: paper, paper-subset, question-316, smoke\)"
     with pytest.raises(FileNotFoundError, match=listed):
         load_study("no-such-study")
 

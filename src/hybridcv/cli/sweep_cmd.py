@@ -24,7 +24,7 @@ finished runs, so an interrupted study (Ctrl-C, a lost job, even kill -9) resume
 stopped, with no run lost or duplicated."""
 
 EPILOG = """\
-study files (TOML; the packaged ones can be named: paper, smoke):
+study files (TOML; the packaged ones can be named: paper, paper-subset, question-316, smoke):
   name = "mystudy"               # default: the file name
   output = "studies/mystudy"     # relative to the working directory; --output overrides
   chunk_size = 10                # seeds per task: one task = one size x a chunk of seeds,
@@ -74,7 +74,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                        description="Run or resume a study (see 'hybridcv sweep --help').",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("study", metavar="STUDY",
-                   help="study TOML file, or the name of a packaged study (paper, smoke)")
+                   help="study TOML file, or the name of a packaged study (paper, paper-subset, "
+                        "question-316, smoke)")
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the file's 'output')")
     add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
