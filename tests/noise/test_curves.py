@@ -128,6 +128,23 @@ def test_hybrid_32_bits_and_half_a_bit(data, hybrid_params):
     assert 0.1 <= c.mean("val")[0] <= 0.45
 
 
+def test_lossy_finite_shot_record_is_evaluated_as_trained(data, hybrid_params):
+    """A record's loss and shot options define the network under noise (weight noise of
+    noise-aware training does not: it is a training device)."""
+    from hybridcv.models.lossy import forward_for
+
+    opts = {"detector_efficiency": 0.2, "shots": 3, "train_noise_bits": 5.0}
+    c = robustness_curve(jax.random.PRNGKey(1), HYBRID, hybrid_params, data, bits=[0.5, 32.0],
+                         draws=3, a_max=A_MAX, options=opts)
+    fwd = forward_for(HYBRID, A_MAX, opts)
+    x = jnp.concatenate([data.x_train, data.x_val])
+    probs = fwd(hybrid_params, x, jax.random.PRNGKey(0)).probs[data.x_train.shape[0]:]
+    want = float(jnp.mean(jnp.argmax(probs, -1) == data.y_val))
+    assert c.clean_val_acc == pytest.approx(want)
+    assert c.clean_val_acc != pytest.approx(_accuracy(HYBRID, hybrid_params, data.x_val,
+                                                      data.y_val, A_MAX))
+
+
 def test_same_key_same_curve_and_vmap_equals_a_loop_over_draws(data, hybrid_params):
     bits, draws, group = [1.0, 4.0], 3, "squeezing"
     key = jax.random.PRNGKey(5)

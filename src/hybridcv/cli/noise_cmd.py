@@ -249,11 +249,13 @@ def run(args: argparse.Namespace) -> int:
         spec, params, a_max = _network(rec)
         check_group(group, params)
         meta = {"figure": figure, "selection": how, "run_id": rec.get("run_id"),
-                "seed": rec.get("seed"), "n_params": rec.get("n_params")}
+                "seed": rec.get("seed"), "n_params": rec.get("n_params"),
+                **({"options": rec["options"]} if rec.get("options") else {})}
         curve = robustness_curve(jax.random.fold_in(base_key, GROUPS.index(group)), spec,
                                  params, data, bits, args.draws, group, a_max, args.other_bits,
                                  common_noise=not args.independent_draws,
-                                 bits_chunk=args.bits_chunk or "auto", meta=meta)
+                                 bits_chunk=args.bits_chunk or "auto", meta=meta,
+                                 options=rec.get("options"))
         curves[figure].append(curve)
         entries.append({
             **meta, "kind": kind, "group": group, "rank_by": args.rank_by,

@@ -44,7 +44,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -199,6 +199,23 @@ def make_forward(spec: Spec, a_max: float | None, loss: float = 1.0,
     if method not in METHODS:
         raise ValueError(f"method {method!r} not in {list(METHODS)}")
     return lambda p, x, key: lossy_forward(spec, p, x, a_max, model, key, n_grid, method)
+
+
+#: the record options that change the network at inference (weight noise is training only)
+INFERENCE_KEYS = ("loss", "detector_efficiency", "shots")
+
+
+def inference_options(options: Mapping[str, Any] | None) -> tuple[tuple[str, Any], ...]:
+    """The inference settings among a record's ``options``, as sorted, hashable pairs (a static
+    argument of jitted code); ``()`` for a plain run."""
+    return tuple(sorted((k, v) for k, v in (options or {}).items() if k in INFERENCE_KEYS))
+
+
+def forward_for(spec: Spec, a_max: float | None,
+                options: Mapping[str, Any] | tuple | None = None) -> Callable:
+    """:func:`make_forward` of the network a run was trained with, from its record ``options``
+    (or :func:`inference_options` pairs): ``forward_fn(params, x, key) -> Forward``."""
+    return make_forward(spec, a_max, **dict(inference_options(dict(options or ()))))
 
 
 # ---- noise-aware training ------------------------------------------------------------------

@@ -42,7 +42,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.models.network import forward
+from hybridcv.models.lossy import forward_for, inference_options
 from hybridcv.models.spec import HybridSpec, Spec
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits
 from hybridcv.noise.groups import check_group, group_mask, masked_sigma_tree
@@ -107,23 +107,25 @@ def auto_bits_chunk(spec: Spec, n_samples: int, n_bits: int, draws: int,
 
 
 def _split_accuracies(spec: Spec, params: Any, x: jax.Array, y: jax.Array, a_max: float | None,
-                      n_train: int) -> jax.Array:
-    """``[train accuracy, val accuracy]`` of one network on the concatenated sets."""
-    probs = forward(spec, params, x, a_max).probs
+                      n_train: int, options: tuple = ()) -> jax.Array:
+    """``[train accuracy, val accuracy]`` of one network on the concatenated sets; ``options``
+    (:func:`hybridcv.models.lossy.inference_options`) select a lossy or finite-shot network
+    (shot noise from the fixed key ``PRNGKey(0)``: common random numbers across the grid)."""
+    probs = forward_for(spec, a_max, options)(params, x, jax.random.PRNGKey(0)).probs
     hit = (jnp.argmax(probs, axis=-1) == y).astype(jnp.float32)
     return jnp.stack([jnp.mean(hit[:n_train]), jnp.mean(hit[n_train:])])
 
 
-@functools.partial(jax.jit, static_argnames=("spec", "a_max", "n_train", "bits_chunk"))
+@functools.partial(jax.jit, static_argnames=("spec", "a_max", "n_train", "bits_chunk", "options"))
 def _grid(spec: Spec, a_max: float | None, n_train: int, bits_chunk: int | None, params: Any,
           mask: Any, other_bits: jax.Array, keys: jax.Array, bits: jax.Array, x: jax.Array,
-          y: jax.Array) -> tuple[jax.Array, jax.Array]:
+          y: jax.Array, options: tuple = ()) -> tuple[jax.Array, jax.Array]:
     # the group enters as a traced 0/1 mask: one compiled program per (spec, data, grid shape)
-    clean = _split_accuracies(spec, params, x, y, a_max, n_train)
+    clean = _split_accuracies(spec, params, x, y, a_max, n_train, options)
 
     def one(b, k):
         noisy = perturb(k, params, masked_sigma_tree(params, b, mask, other_bits))
-        return _split_accuracies(spec, noisy, x, y, a_max, n_train)
+        return _split_accuracies(spec, noisy, x, y, a_max, n_train, options)
 
     # one vmap over the flattened (bits, draws) product: the same program as vmap over draws
     # inside vmap over bits, but it compiled about 1.5-2x faster on XLA:CPU in our measurements
@@ -142,9 +144,12 @@ def _grid(spec: Spec, a_max: float | None, n_train: int, bits_chunk: int | None,
 def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_train: Any,
                      y_train: Any, x_val: Any, y_val: Any, a_max: float | None = None,
                      group: str = "all", other_bits: float = NOISELESS_BITS,
-                     bits_chunk: int | str | None = "auto") -> tuple[np.ndarray, np.ndarray]:
+                     bits_chunk: int | str | None = "auto",
+                     options: Any = None) -> tuple[np.ndarray, np.ndarray]:
     """The jitted core: ``(clean (2,), grid (n_bits, draws, 2))`` accuracies, last axis
     ``[train, val]``, for noise keys ``keys (n_bits, draws)`` and ENOB values ``bits (n_bits,)``.
+    ``options``: a record's beyond-the-paper options; the loss, detector efficiency and shots
+    among them define the network evaluated (as it was trained).
 
     ``bits_chunk`` evaluates that many ENOB values at a time (``lax.map``; less memory, same
     result); ``None`` vmaps the whole grid at once; ``"auto"`` (default) picks
@@ -176,7 +181,7 @@ def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_trai
                                   group_mask(params, group))
     clean, grid = _grid(spec, None if a_max is None else float(a_max), int(np.shape(x_train)[0]),
                         bits_chunk, params, mask, jnp.asarray(other_bits, jnp.float32), keys,
-                        jnp.asarray(bits_arr, jnp.float32), x, y)
+                        jnp.asarray(bits_arr, jnp.float32), x, y, inference_options(options))
     return np.asarray(clean, np.float64), np.asarray(grid, np.float64)
 
 
@@ -295,19 +300,22 @@ def robustness_curve(key: jax.Array, spec: Spec, params: Any, data: Any,
                      draws: int = DEFAULT_DRAWS, group: str = "all",
                      a_max: float | None = None, other_bits: float = NOISELESS_BITS,
                      common_noise: bool = True, bits_chunk: int | str | None = "auto",
-                     meta: dict[str, Any] | None = None) -> RobustnessCurve:
+                     meta: dict[str, Any] | None = None,
+                     options: dict[str, Any] | None = None) -> RobustnessCurve:
     """Validation and training accuracy of ``params`` over the ENOB grid ``bits`` x ``draws``.
 
     ``data`` has ``x_train, y_train, x_val, y_val`` (:class:`hybridcv.train.loop.Data`).
     ``group`` chooses the noisy parameters (``all``, a gate group or ``dense``; the rest get
-    ``other_bits``). Pure: the same key, parameters and grid give the same curve.
+    ``other_bits``). ``options`` (a record's) evaluate a lossy or finite-shot network as it was
+    trained. Pure: the same key, parameters and grid give the same curve.
     """
     if isinstance(draws, bool) or not isinstance(draws, int) or draws < 1:
         raise ValueError(f"draws must be an int >= 1, got {draws!r}")
     bits_arr = np.asarray(bits, np.float64)
     keys = draw_keys(key, int(bits_arr.size), draws, common_noise)
     clean, grid = noisy_accuracies(spec, params, keys, bits_arr, data.x_train, data.y_train,
-                                   data.x_val, data.y_val, a_max, group, other_bits, bits_chunk)
+                                   data.x_val, data.y_val, a_max, group, other_bits, bits_chunk,
+                                   options)
     return RobustnessCurve(bits_arr, grid[..., 1], grid[..., 0], float(clean[1]),
                            float(clean[0]), group, getattr(spec, "kind", ""), float(other_bits),
                            dict(meta or {}))

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.models.lossy import make_forward
+from hybridcv.models.lossy import forward_for
 from hybridcv.models.spec import spec_from_dict
 from hybridcv.train.run import tree_from_lists
 
@@ -26,15 +26,12 @@ def predict_probs(record: dict[str, Any], x: np.ndarray, which: str = "params",
 
     The network is the one the run was trained and validated with: a record's beyond-the-paper
     ``options`` (photon loss after each layer, detector efficiency, an N-shot readout) enter the
-    forward pass (:func:`hybridcv.models.lossy.make_forward`); noise-aware training's weight
+    forward pass (:func:`hybridcv.models.lossy.forward_for`); noise-aware training's weight
     noise is a training device and is not applied. ``key`` draws the shot noise (default
     ``PRNGKey(0)``, so repeated calls agree)."""
     spec = spec_from_dict(record["spec"])
     params = record_params(record, which)
-    opts = record.get("options") or {}
-    fwd = make_forward(spec, record.get("a_max"), loss=opts.get("loss", 1.0),
-                       detector_efficiency=opts.get("detector_efficiency", 1.0),
-                       shots=opts.get("shots"))
+    fwd = forward_for(spec, record.get("a_max"), record.get("options"))
     key = jax.random.PRNGKey(0) if key is None else key
     fn = jax.jit(lambda p, xx, k: fwd(p, xx, k).probs)
     return np.asarray(fn(params, jnp.asarray(x, jnp.float32), key))
