@@ -126,12 +126,17 @@ def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, applier=apply_to_ket
     return state
 
 
+def readout(params: dict, xq: jax.Array, trace: jax.Array) -> Forward:
+    """The output layer on the homodyne readout: ``softmax(<x> W + b)``, with ``<x>`` and the
+    trace passed through."""
+    logits = xq @ params["dense_out"]["kernel"] + params["dense_out"]["bias"]
+    return Forward(jax.nn.softmax(logits, axis=-1), xq, trace)
+
+
 def hybrid_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float) -> Forward:
     """Forward pass on a batch ``x (B, n_in)``; pure-state Fock simulation at ``spec.cutoff``."""
     enc = encode(spec, params, x, a_max)
     kets = encoded_kets(spec, enc)
     ket = product_ket([kets[:, w] for w in range(spec.modes)])
     ket = cv_layers(spec, params["cv"], ket)
-    xq = measure.quad_x_all(ket)
-    logits = xq @ params["dense_out"]["kernel"] + params["dense_out"]["bias"]
-    return Forward(jax.nn.softmax(logits, axis=-1), xq, measure.trace(ket))
+    return readout(params, measure.quad_x_all(ket), measure.trace(ket))

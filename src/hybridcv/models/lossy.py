@@ -54,7 +54,7 @@ import numpy as np
 
 from hybridcv.fock import measure, mixed
 from hybridcv.fock.circuit import product_ket
-from hybridcv.models.hybrid import Forward, cv_layers, encode, encoded_kets
+from hybridcv.models.hybrid import Forward, cv_layers, encode, encoded_kets, readout
 from hybridcv.models.network import forward as plain_forward
 from hybridcv.models.spec import HybridSpec, Spec
 
@@ -155,7 +155,7 @@ def lossy_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
         if model.shots is None:
             # Tr(x E(rho_k)) = sqrt(eta) Tr(x rho_k) exactly (module docstring)
             xq = measure.quad_x_all(ket) * np.sqrt(readout_eta)
-            return _readout(params, xq, tr)
+            return readout(params, xq, tr)
         rhos = jnp.stack([mixed.ket_reduced_dm(ket, k) for k in range(m)], axis=1)
     if readout_eta < 1.0:
         rhos = mixed.apply_loss_single(rhos, readout_eta)
@@ -166,12 +166,7 @@ def lossy_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
         k = jax.random.fold_in(key, SHOT_KEY_SALT)
         samples = mixed.sample_homodyne(k, rhos, model.shots, n_grid)
         xq = xq + jax.lax.stop_gradient(jnp.mean(samples, axis=-1) - xq)
-    return _readout(params, xq, tr)
-
-
-def _readout(params: dict, xq: jax.Array, tr: jax.Array) -> Forward:
-    logits = xq @ params["dense_out"]["kernel"] + params["dense_out"]["bias"]
-    return Forward(jax.nn.softmax(logits, axis=-1), xq, tr)
+    return readout(params, xq, tr)
 
 
 def make_forward(spec: Spec, a_max: float | None, loss: float = 1.0,

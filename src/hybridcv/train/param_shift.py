@@ -106,7 +106,15 @@ from jax.flatten_util import ravel_pytree
 
 from hybridcv.fock import measure
 from hybridcv.fock.circuit import product_ket
-from hybridcv.models.hybrid import CV_NAMES, Forward, cv_layers, cv_shapes, encode, encoded_kets
+from hybridcv.models.hybrid import (
+    CV_NAMES,
+    Forward,
+    cv_layers,
+    cv_shapes,
+    encode,
+    encoded_kets,
+    readout,
+)
 from hybridcv.models.spec import HybridSpec
 
 #: per-mode encoding features, in the order :func:`hybridcv.models.hybrid.encode` returns them
@@ -368,8 +376,7 @@ def parameter_shift_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max:
         raise ValueError(f"parameter-shift gradients need a hybrid spec, got {spec.kind!r}")
     enc = encode(spec, params, x, a_max)
     xq, tr = quantum_layer(spec, resolve_shift(spec, amplitude_shift))(enc, params["cv"])
-    logits = xq @ params["dense_out"]["kernel"] + params["dense_out"]["bias"]
-    return Forward(jax.nn.softmax(logits, axis=-1), xq, jax.lax.stop_gradient(tr))
+    return readout(params, xq, jax.lax.stop_gradient(tr))
 
 
 def parameter_shift_grad(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
