@@ -1,30 +1,28 @@
-"""Shared fixtures: reference data from ../shared/reference and a local x64 switch."""
+"""Shared fixtures: the reference data of tests/data and a local x64 switch."""
 
 from __future__ import annotations
 
+import gzip
 import json
-import os
 from pathlib import Path
 
 import jax
 import pytest
 
-_CANDIDATES = [
-    os.environ.get("HYBRIDCV_REFERENCE_DIR", ""),
-    str(Path(__file__).resolve().parents[1] / ".." / "shared" / "reference"),
-    "/work/shared/reference",
-]
+DATA = Path(__file__).resolve().parent / "data"
 
 
-def reference_dir() -> Path:
-    for c in _CANDIDATES:
-        if c and (Path(c) / "sf_fock_cases.json").exists():
-            return Path(c)
-    pytest.skip("shared/reference not found (set HYBRIDCV_REFERENCE_DIR)")
+def data_file(name: str) -> Path:
+    """A file of ``tests/data``; a missing one fails the test (the data ship with the tests)."""
+    path = DATA / name
+    if not path.exists():
+        pytest.fail(f"test data {path} is missing (tests/data is part of the repository)")
+    return path
 
 
 def load_reference(name: str) -> dict:
-    with open(reference_dir() / name) as f:
+    """A reference file of ``tests/data`` (``NAME.json.gz``), decompressed and parsed."""
+    with gzip.open(data_file(name + ".gz"), "rt", encoding="utf-8") as f:
         return json.load(f)
 
 

@@ -1,4 +1,4 @@
-"""Mixed-state reference cases (shared/reference/sf_fock_loss_cases.json) and the loss channel."""
+"""Mixed-state reference cases (tests/data/sf_fock_loss_cases.json.gz) and the loss channel."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Every pure-state reference case (shared/reference/sf_fock_cases.json) against simulate()."""
+"""Every pure-state reference case (tests/data/sf_fock_cases.json.gz) against simulate()."""
 
 from __future__ import annotations
 
