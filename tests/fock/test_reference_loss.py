@@ -9,7 +9,14 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hybridcv.fock import mixed, simulate
+from hybridcv.fock import density, homodyne, kets, loss, simulate
+
+
+def from_interleaved(dm: jax.Array) -> jax.Array:
+    """Inverse of :func:`hybridcv.fock.density.to_interleaved` (reference order -> internal)."""
+    m = density.n_modes_of(dm)
+    perm = [0] + [2 * k + 1 for k in range(m)] + [2 * k + 2 for k in range(m)]
+    return jnp.transpose(dm, perm)
 
 MOMENTS = [("quad_x", "quad_x_mean"), ("quad_p", "quad_p_mean"), ("mean_photon", "mean_photon"),
            ("quad_x_var", "quad_x_var"), ("quad_p_var", "quad_p_var"),
@@ -83,13 +90,13 @@ def test_loss_kraus_entries(loss_cases, x64):
     for case in loss_cases:
         for kr in case.get("loss_kraus") or []:
             assert case["ops_expanded"][kr["op_index"]]["gate"] == "LossChannel"
-            got = np.asarray(mixed.loss_kraus(kr["T"], kr["cutoff"], jnp.complex128))
+            got = np.asarray(loss.loss_kraus(kr["T"], kr["cutoff"], jnp.complex128))
             ref = np.reshape(np.array(kr["real"]) + 1j * np.array(kr["imag"]), kr["shape"])
             assert np.abs(got - ref).max() < 1e-14, (case["id"], kr["op_index"])
             n += 1
     assert n == 5
     # completeness sum_k E_k^dag E_k = 1 on the truncated space
-    e = np.asarray(mixed.loss_kraus(0.37, 7, jnp.complex128))
+    e = np.asarray(loss.loss_kraus(0.37, 7, jnp.complex128))
     np.testing.assert_allclose(np.einsum("kmi,kmj->ij", e.conj(), e), np.eye(7), atol=1e-14)
 
 
@@ -104,12 +111,12 @@ def test_apply_loss_equals_dense_kraus_sum(x64):
     rng = np.random.default_rng(3)
     d, t = 4, 0.63
     rho = _random_dm(rng, d, 2)
-    e = np.asarray(mixed.loss_kraus(t, d, jnp.complex128))
+    e = np.asarray(loss.loss_kraus(t, d, jnp.complex128))
     for mode in (0, 1):
         big = [np.kron(ek, np.eye(d)) if mode == 0 else np.kron(np.eye(d), ek) for ek in e]
         ref = sum(b @ rho @ b.conj().T for b in big)
         dm = jnp.asarray(rho.reshape((1,) + (d,) * 4))
-        got = np.asarray(mixed.dm_matrix(mixed.apply_loss(dm, t, mode)))[0]
+        got = np.asarray(density.dm_matrix(loss.apply_loss(dm, t, mode)))[0]
         np.testing.assert_allclose(got, ref, atol=1e-14)
         assert abs(np.trace(got) - 1.0) < 1e-14
 
@@ -117,8 +124,8 @@ def test_apply_loss_equals_dense_kraus_sum(x64):
 def test_loss_composes(x64):
     rng = np.random.default_rng(4)
     dm = jnp.asarray(_random_dm(rng, 6, 1)[None])
-    two = mixed.apply_loss(mixed.apply_loss(dm, 0.7, 0), 0.5, 0)
-    np.testing.assert_allclose(np.asarray(two), np.asarray(mixed.apply_loss(dm, 0.35, 0)),
+    two = loss.apply_loss(loss.apply_loss(dm, 0.7, 0), 0.5, 0)
+    np.testing.assert_allclose(np.asarray(two), np.asarray(loss.apply_loss(dm, 0.35, 0)),
                                atol=1e-15)
 
 
@@ -132,12 +139,12 @@ def test_homodyne_densities(loss_cases, x64):
         dm = res.dm if res.is_mixed else _interleaved_from_ket(res.ket)
         x = np.array(h["x"])
         assert np.allclose(x, np.linspace(-6, 6, 201))
-        p = np.asarray(mixed.homodyne_density(jnp.asarray(dm)[None], jnp.asarray(x)))[0]
+        p = np.asarray(homodyne.homodyne_density(jnp.asarray(dm)[None], jnp.asarray(x)))[0]
         assert np.abs(p - np.array(h["density"])).max() < 1e-12, case["id"]
         assert abs(np.trapezoid(p, x) - h["trapezoid_integral_on_grid"]) < 1e-12
         # on a wide grid the density integrates to the trace with mean <x>
         wide = np.linspace(-25, 25, 5001)
-        pw = np.asarray(mixed.homodyne_density(jnp.asarray(dm)[None], jnp.asarray(wide)))[0]
+        pw = np.asarray(homodyne.homodyne_density(jnp.asarray(dm)[None], jnp.asarray(wide)))[0]
         assert abs(np.trapezoid(pw, wide) - res.norm) < 1e-12
         assert abs(np.trapezoid(wide * pw, wide) - res.quad_x[0]) < 1e-12
         n += 1
@@ -161,7 +168,7 @@ def test_eta_one_equals_pure(x64):
     pure = simulate(CIRCUIT, 2, 7, dtype=jnp.complex128)
     end = simulate(_with_loss(1.0), 2, 7, dtype=jnp.complex128)
     assert end.is_mixed
-    pure_dm = mixed.to_interleaved(mixed.ket_to_dm(jnp.asarray(pure.ket)[None]))[0]
+    pure_dm = density.to_interleaved(density.ket_to_dm(jnp.asarray(pure.ket)[None]))[0]
     np.testing.assert_array_equal(end.dm, np.asarray(pure_dm))  # bit for bit
     np.testing.assert_allclose(end.dm, _interleaved_from_ket(pure.ket), atol=1e-15)
     for a, _ in MOMENTS:
@@ -189,23 +196,23 @@ def test_sampled_x_converges_to_exact(x64):
     deterministically to be < 1e-5, far below the tolerance (~0.011 here)."""
     res = simulate(_with_loss(0.8), 2, 10, dtype=jnp.complex128)
     dm = jnp.asarray(res.dm)[None]
-    rho0 = mixed.reduced_dm(mixed.from_interleaved(dm), 0)
+    rho0 = density.reduced_dm(from_interleaved(dm), 0)
     tr = res.norm
     mean_exact = res.quad_x[0] / tr
     var_exact = (res.quad_x_var[0] + res.quad_x[0] ** 2) / tr - mean_exact**2
     n = 200_000
-    samples = np.asarray(mixed.sample_homodyne(jax.random.PRNGKey(0), rho0, n))[0]
+    samples = np.asarray(homodyne.sample_homodyne(jax.random.PRNGKey(0), rho0, n))[0]
     assert samples.shape == (n,)
     se = np.sqrt(var_exact / n)
     assert abs(samples.mean() - mean_exact) < 5 * se, (samples.mean(), mean_exact, se)
     assert abs(samples.var() - var_exact) < 0.02 * var_exact
-    again = np.asarray(mixed.sample_homodyne(jax.random.PRNGKey(0), rho0, n))[0]
+    again = np.asarray(homodyne.sample_homodyne(jax.random.PRNGKey(0), rho0, n))[0]
     np.testing.assert_array_equal(samples, again)  # reproducible
     # the midpoint grid's mean is within 1e-5 of the exact normalised mean
-    half = mixed.grid_half_width(10)
-    h = 2 * half / mixed.DEFAULT_GRID
-    mid = -half + h * (np.arange(mixed.DEFAULT_GRID) + 0.5)
-    p = np.asarray(mixed.homodyne_density(rho0, jnp.asarray(mid)))[0]
+    half = homodyne.grid_half_width(10)
+    h = 2 * half / homodyne.DEFAULT_GRID
+    mid = -half + h * (np.arange(homodyne.DEFAULT_GRID) + 0.5)
+    p = np.asarray(homodyne.homodyne_density(rho0, jnp.asarray(mid)))[0]
     assert abs((p * mid).sum() / p.sum() - mean_exact) < 1e-5
 
 
@@ -215,17 +222,17 @@ def test_batched_gates_on_dm_match_per_sample_kets(x64):
 
     r = jnp.array([0.1, 0.3, 0.5])
     ket = vacuum(2, 5, 3, jnp.complex128)
-    dm = mixed.ket_to_dm(ket)
+    dm = density.ket_to_dm(ket)
     disp = gates.displacement(r, 0.4 * r, 5, jnp.complex128)
     bs = gates.beamsplitter_blocks(r, r, 5, jnp.complex128)
     for kind, arr, modes in (("matrix", disp, (1,)), ("blocks", bs, (0, 1)),
                              ("diag", gates.kerr_diag(r, 5, jnp.complex128), (1,))):
         ket = apply_to_ket(ket, kind, arr, modes)
-        dm = mixed.apply_to_dm(dm, kind, arr, modes)
-    np.testing.assert_allclose(np.asarray(dm), np.asarray(mixed.ket_to_dm(ket)), atol=1e-14)
+        dm = density.apply_to_dm(dm, kind, arr, modes)
+    np.testing.assert_allclose(np.asarray(dm), np.asarray(density.ket_to_dm(ket)), atol=1e-14)
     for k in (0, 1):
-        np.testing.assert_allclose(np.asarray(mixed.reduced_dm(dm, k)),
-                                   np.asarray(mixed.ket_reduced_dm(ket, k)), atol=1e-14)
+        np.testing.assert_allclose(np.asarray(density.reduced_dm(dm, k)),
+                                   np.asarray(kets.ket_reduced_dm(ket, k)), atol=1e-14)
 
 
 def test_bad_transmissivity_is_rejected():

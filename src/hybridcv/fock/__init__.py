@@ -1,5 +1,16 @@
-"""Pure JAX kernels for CV circuits in a truncated Fock basis: gates, contraction, measurement."""
+"""Pure JAX kernels of CV circuits in a truncated Fock basis: gate matrices, applying them to
+batched kets and density matrices, photon loss, homodyne sampling, moments, and circuits
+(no classes beyond plain records, no I/O).
 
+Modules: ``conventions`` (hbar, dtypes, the x64 switch), ``gates`` (exact truncated gate
+matrices), ``apply`` (contracting a gate into a state), ``circuit`` (op lists, the template
+blocks, running them), ``kets`` (pure-state readout), ``density`` (the density-matrix layout),
+``loss`` (the pure-loss channel), ``homodyne`` (x-quadrature density and sampling),
+``moments`` (per-mode moments of either layout), ``simulate`` (the reference op format, checked
+and run), ``validate`` (argument checks).
+"""
+
+from hybridcv.fock import density, homodyne, kets, loss, moments
 from hybridcv.fock.apply import apply_diagonal, apply_matrix, apply_two_mode_blocks
 from hybridcv.fock.circuit import (
     Op,
@@ -12,6 +23,8 @@ from hybridcv.fock.circuit import (
     run_ops,
     vacuum,
 )
+from hybridcv.fock.conventions import DTYPES, HBAR, LOSS_GATE, real_dtype, x64_for
+from hybridcv.fock.density import apply_to_dm, ket_to_dm, reduced_dm
 from hybridcv.fock.gates import (
     beamsplitter,
     beamsplitter_blocks,
@@ -23,8 +36,10 @@ from hybridcv.fock.gates import (
     rotation_diag,
     squeezing,
 )
-from hybridcv.fock.measure import (
+from hybridcv.fock.homodyne import homodyne_density, sample_homodyne
+from hybridcv.fock.kets import (
     fock_probabilities,
+    ket_reduced_dm,
     mean_photon,
     photon_variance,
     quad_p,
@@ -33,21 +48,18 @@ from hybridcv.fock.measure import (
     quad_x_all,
     trace,
 )
-from hybridcv.fock.mixed import (
-    apply_loss,
-    homodyne_density,
-    ket_to_dm,
-    loss_kraus,
-    sample_homodyne,
-)
+from hybridcv.fock.loss import apply_loss, loss_kraus
+from hybridcv.fock.moments import mode_moments, state_moments
 from hybridcv.fock.simulate import SimulationResult, parse_ops, simulate
 
 __all__ = [
-    "Op", "SimulationResult", "apply_diagonal", "apply_loss", "homodyne_density", "ket_to_dm",
-    "loss_kraus", "sample_homodyne", "apply_matrix", "apply_to_ket",
-    "apply_two_mode_blocks", "beamsplitter", "beamsplitter_blocks", "coherent_column",
-    "cv_layer_ops", "displacement", "fock_probabilities", "hybrid_encoding_ops",
-    "interferometer_ops", "kerr", "kerr_diag", "mean_photon", "parse_ops", "photon_variance",
-    "product_ket", "quad_p", "quad_variances", "quad_x", "quad_x_all", "rectangular_mesh_pairs",
-    "rotation", "rotation_diag", "run_ops", "simulate", "squeezing", "trace", "vacuum",
+    "DTYPES", "HBAR", "LOSS_GATE", "Op", "SimulationResult", "apply_diagonal", "apply_loss",
+    "apply_matrix", "apply_to_dm", "apply_to_ket", "apply_two_mode_blocks", "beamsplitter",
+    "beamsplitter_blocks", "coherent_column", "cv_layer_ops", "density", "displacement",
+    "fock_probabilities", "homodyne", "homodyne_density", "hybrid_encoding_ops",
+    "interferometer_ops", "kerr", "kerr_diag", "ket_reduced_dm", "ket_to_dm", "kets", "loss",
+    "loss_kraus", "mean_photon", "mode_moments", "moments", "parse_ops", "photon_variance",
+    "product_ket", "quad_p", "quad_variances", "quad_x", "quad_x_all", "real_dtype",
+    "rectangular_mesh_pairs", "reduced_dm", "rotation", "rotation_diag", "run_ops",
+    "sample_homodyne", "simulate", "squeezing", "state_moments", "trace", "vacuum", "x64_for",
 ]

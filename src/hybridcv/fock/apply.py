@@ -3,7 +3,7 @@
 A pure state is a ket of shape ``(batch, D, ..., D)`` with mode k on axis ``k + 1`` (mode 0 most
 significant, the reference order). The functions here take the *array axis* a gate acts on rather
 than a mode number, so the same code serves a density matrix stored as ket axes followed by bra
-axes: apply ``U`` to the ket axis and ``U^*`` to the bra axis (see :mod:`hybridcv.fock.mixed`).
+axes: apply ``U`` to the ket axis and ``U^*`` to the bra axis (see :mod:`hybridcv.fock.density`).
 
 Gate arrays may be unbatched (``(D, D)``, diagonals ``(D,)``, beamsplitter blocks
 ``(2D-1, D, D)``) or carry the state's batch axis first (per-sample, data-dependent gates).

@@ -3,7 +3,7 @@
 A primitive :class:`Op` names a gate (``Dgate``, ``Sgate``, ``Rgate``, ``Kgate``, ``BSgate``), the
 modes it acts on and its parameters (scalars or arrays with a leading batch axis). The blocks of
 the reference format (``Interferometer``, ``CVNeuralNetLayer``, ``HybridEncoding``) expand into
-primitive ops exactly as PennyLane's templates do (shared/reference/README.md, "PennyLane
+primitive ops exactly as PennyLane's templates do (tests/data/README.md, "PennyLane
 templates"); the expansions are checked against each reference case's ``ops_expanded``.
 """
 
@@ -73,7 +73,7 @@ def cv_layer_ops(p: Mapping[str, Any], wires: Sequence[int]) -> list[Op]:
     """One CV neural-network layer (Killoran et al. 2019; PennyLane ``CVNeuralNetLayers`` order).
 
     ``U1(theta_1, phi_1, varphi_1) -> S(r, phi_r) -> U2(theta_2, phi_2, varphi_2) -> D(a, phi_a)
-    -> K(k)``; paper-spec §2.3. ``p`` holds one row of each PennyLane weight array.
+    -> K(k)``; docs/method.md §2.3. ``p`` holds one row of each PennyLane weight array.
     """
     ops = interferometer_ops(p["theta_1"], p["phi_1"], p["varphi_1"], wires)
     ops += [Op("Sgate", (w,), (p["r"][i], p["phi_r"][i])) for i, w in enumerate(wires)]
@@ -126,7 +126,7 @@ def hybrid_encoding_ops(p: Mapping[str, Any], wires: Sequence[int], order: str =
     """The hybrid encoding block: per wire, in wire order, D(a, phi_a), S(r, phi_r), K(kappa).
 
     ``order="DSK"`` is the reference ``HybridEncoding`` op; ``"SDK"`` is the paper's Methods and
-    the authors' code (paper-spec §2.2, A2). Each entry of ``p`` is indexed by wire position and
+    the authors' code (docs/method.md §2.2, A2). Each entry of ``p`` is indexed by wire position and
     may carry a trailing batch axis (``p["a"][i]`` of shape ``(batch,)``).
     """
     if order not in ENCODING_ORDERS:

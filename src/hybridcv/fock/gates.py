@@ -2,7 +2,7 @@
 
 Every function returns the block of *exact matrix elements* ``<m|U|n>`` (all indices below the
 static ``cutoff``) of the *untruncated* operator — the convention of Strawberry Fields / The Walrus
-and of ``shared/reference`` — never ``expm`` of a truncated generator. The matrices are built with
+and of the reference data (``tests/data``) — never ``expm`` of a truncated generator. Built with
 the stable recurrences of The Walrus (``thewalrus.fock_gradients``), vectorised over whole columns
 (one ``lax.scan`` step per column), so graphs stay small and compile fast.
 
@@ -27,16 +27,11 @@ import jax.numpy as jnp
 import numpy as np
 from jax import lax
 
-DEFAULT_DTYPE = jnp.complex64
+from hybridcv.fock.conventions import DEFAULT_DTYPE, real_dtype
 
 # Gate builders are jitted per (cutoff, dtype) so eager, op-by-op use (``simulate``) compiles
 # each gate kind once; inside a larger ``jit`` they are simply inlined.
 _gate_jit = functools.partial(jax.jit, static_argnames=("cutoff", "dtype"))
-
-
-def real_dtype(dtype) -> jnp.dtype:
-    """The real dtype matching a complex dtype (complex64 -> float32, complex128 -> float64)."""
-    return jnp.finfo(jnp.dtype(dtype)).dtype
 
 
 def _prep(dtype, *params):

@@ -1,6 +1,6 @@
 """Public entry point: simulate a circuit written in the reference op format.
 
-``ops`` is the list format of the ``ops`` field of ``shared/reference/sf_fock_cases.json``:
+``ops`` is the list format of the ``ops`` field of the reference cases (tests/data/README.md):
 primitive gates ``{"gate": "Dgate", "params": [r, phi], "modes": [m]}`` and the three block ops
 ``Interferometer``, ``CVNeuralNetLayer`` and ``HybridEncoding`` with dicts of parameter lists.
 Input is validated up front, so mistakes raise ``ValueError``/``TypeError`` naming the bad value,
@@ -20,16 +20,21 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.fock import measure
+from hybridcv.fock import density, kets
 from hybridcv.fock.circuit import (
     PRIMITIVE_ARITY,
     Op,
     cv_layer_ops,
+    gate_operator,
     hybrid_encoding_ops,
     interferometer_ops,
     run_ops,
     vacuum,
 )
+from hybridcv.fock.conventions import LOSS_GATE, real_dtype
+from hybridcv.fock.density import apply_to_dm
+from hybridcv.fock.loss import apply_loss
+from hybridcv.fock.moments import state_moments
 from hybridcv.fock.validate import check_cutoff, check_dtype, check_positive_int
 
 BLOCK_KEYS: dict[str, dict[str, str]] = {
@@ -41,7 +46,6 @@ BLOCK_KEYS: dict[str, dict[str, str]] = {
     },
     "HybridEncoding": {"a": "M", "phi_a": "M", "r": "M", "phi_r": "M", "kappa": "M"},
 }
-LOSS_GATE = "LossChannel"
 ALLOWED_GATES = sorted(PRIMITIVE_ARITY) + sorted(BLOCK_KEYS) + [LOSS_GATE]
 
 
@@ -170,17 +174,27 @@ def expand(parsed: Sequence[tuple[str, tuple[int, ...], Any]], params: Sequence[
     return out
 
 
-@functools.partial(jax.jit, static_argnames=("n_modes",))
-def _pure_outputs(ket: jax.Array, n_modes: int):
-    """Trace and per-mode moments of a batch-1 ket."""
-    moments = [
-        jnp.stack([f(ket, k)[0] for k in range(n_modes)])
-        for f in (measure.quad_x, measure.quad_p, measure.mean_photon,
-                  lambda s, k: measure.quad_variances(s, k)[0],
-                  lambda s, k: measure.quad_variances(s, k)[1],
-                  measure.photon_variance)
-    ]
-    return measure.trace(ket)[0], moments
+def _run(state: jax.Array, ops: list[Op], cutoff: int, dtype, mixed: bool) -> jax.Array:
+    """Apply primitive ops (and, on a dm, ``LossChannel`` ops) first to last."""
+    if not mixed:
+        return run_ops(state, ops, cutoff, dtype)
+    for op in ops:
+        if op.gate == LOSS_GATE:
+            state = apply_loss(state, op.params[0], op.modes[0])
+        else:
+            kind, arr = gate_operator(op, cutoff, dtype)
+            state = apply_to_dm(state, kind, arr, op.modes)
+    return state
+
+
+@functools.partial(jax.jit, static_argnames=("mixed",))
+def _outputs(state: jax.Array, mixed: bool) -> dict[str, jax.Array]:
+    """Trace, purity (dm only) and the per-mode moments of a batch-1 state."""
+    out = {k: v[0] for k, v in state_moments(state, mixed).items()}
+    out["norm"] = (density.trace(state) if mixed else kets.trace(state))[0]
+    if mixed:
+        out["purity"] = density.purity(state)[0]
+    return out
 
 
 def _to_arrays(parsed, rdt) -> list:
@@ -196,29 +210,32 @@ def _to_arrays(parsed, rdt) -> list:
 def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64) -> SimulationResult:
     """Simulate ``ops`` from the vacuum on ``n_modes`` modes with a per-mode Fock ``cutoff``.
 
-    Gates are the exact truncated matrix elements; the state is never renormalised. Returns the
-    final ket (or, when a ``LossChannel`` appears, the density matrix), its trace ``norm`` and per
-    mode ``quad_x``, ``quad_p`` (hbar = 2), ``mean_photon`` and the variances, none divided by the
-    trace (shared/reference/README.md). ``dtype``: ``complex64`` (default) or ``complex128``
-    (requires ``jax_enable_x64``).
+    Gates are the exact truncated matrix elements; the state is never renormalised. Two back
+    ends, one circuit: the state is a ket up to the first ``LossChannel`` and a density matrix
+    (:mod:`hybridcv.fock.density`) from there on. Returns the final ket (or the density matrix
+    in the reference's interleaved order), its trace ``norm``, the purity of a mixed state and
+    per mode ``quad_x``, ``quad_p`` (hbar = 2), ``mean_photon`` and the variances
+    (:mod:`hybridcv.fock.moments`), none divided by the trace (tests/data/README.md).
+    ``dtype``: ``complex64`` (default) or ``complex128`` (requires ``jax_enable_x64``).
     """
     n_modes = check_positive_int("n_modes", n_modes)
     cutoff = check_cutoff(cutoff)
     dtype = check_dtype(dtype)
     parsed = parse_ops(ops, n_modes)
-    rdt = jnp.finfo(dtype).dtype
-    params = _to_arrays(parsed, rdt)
-    if any(g == LOSS_GATE for g, _, _ in parsed):
-        from hybridcv.fock.mixed import simulate_mixed
-
-        return simulate_mixed(parsed, params, n_modes, cutoff, dtype)
+    rdt = real_dtype(dtype)
     # Op by op: every gate builder and contraction is jitted per (cutoff, dtype), so a new
     # circuit costs no fresh compilation of the whole graph.
-    ket = run_ops(vacuum(n_modes, cutoff, 1, dtype), expand(parsed, params), cutoff, dtype)
-    norm, moments = _pure_outputs(ket, n_modes)
-    ket = ket[0]
-    qx, qp, n_mean, vx, vp, vn = (np.asarray(m) for m in moments)
+    prims = expand(parsed, _to_arrays(parsed, rdt))
+    first = next((i for i, op in enumerate(prims) if op.gate == LOSS_GATE), len(prims))
+    state = _run(vacuum(n_modes, cutoff, 1, dtype), prims[:first], cutoff, dtype, mixed=False)
+    mixed = first < len(prims)
+    if mixed:
+        state = _run(density.ket_to_dm(state), prims[first:], cutoff, dtype, mixed=True)
+    out = {k: np.asarray(v) for k, v in _outputs(state, mixed).items()}
     return SimulationResult(
-        ket=np.asarray(ket), norm=float(norm), quad_x=qx, quad_p=qp, mean_photon=n_mean,
-        quad_x_var=vx, quad_p_var=vp, photon_var=vn,
+        ket=None if mixed else np.asarray(state[0]), norm=float(out["norm"]),
+        quad_x=out["quad_x"], quad_p=out["quad_p"], mean_photon=out["mean_photon"],
+        quad_x_var=out["quad_x_var"], quad_p_var=out["quad_p_var"], photon_var=out["photon_var"],
+        dm=np.asarray(density.to_interleaved(state)[0]) if mixed else None,
+        purity=float(out["purity"]) if mixed else None,
     )

@@ -8,7 +8,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-ALLOWED_DTYPES = ("complex64", "complex128")
+from hybridcv.fock.conventions import DTYPES
 
 
 def check_positive_int(name: str, value: Any, minimum: int = 1) -> int:
@@ -30,12 +30,13 @@ def check_dtype(dtype: Any) -> jnp.dtype:
     try:
         dt = jnp.dtype(dtype)
     except TypeError as exc:
-        raise TypeError(f"dtype must be one of {ALLOWED_DTYPES}, got {dtype!r}") from exc
-    if dt.name not in ALLOWED_DTYPES:
-        raise TypeError(f"dtype must be one of {ALLOWED_DTYPES}, got {dt.name!r}")
+        raise TypeError(f"dtype must be one of {DTYPES}, got {dtype!r}") from exc
+    if dt.name not in DTYPES:
+        raise TypeError(f"dtype must be one of {DTYPES}, got {dt.name!r}")
     if dt.name == "complex128" and not jax.config.jax_enable_x64:
         raise ValueError(
-            "dtype complex128 needs 64-bit JAX: call jax.config.update('jax_enable_x64', True) "
-            "before using hybridcv (hybridcv never changes global JAX settings itself)"
+            "dtype complex128 needs 64-bit JAX: run inside hybridcv.fock.x64_for('complex128') "
+            "or call jax.config.update('jax_enable_x64', True) first (hybridcv never changes "
+            "global JAX settings on import)"
         )
     return dt

@@ -1,8 +1,10 @@
-"""Measurements on batched kets ``(batch, D, ..., D)`` (pure JAX).
+"""Pure states: measurements on batched kets ``(batch, D, ..., D)``, mode k on axis ``k + 1``.
 
 hbar = 2: ``x = a + a^dag`` and ``p = -i (a - a^dag)``. As in Strawberry Fields and the reference
 data, expectations are taken on the truncated state *without dividing by its trace*: the trace
-(squared norm) is returned separately as the truncation diagnostic (paper-spec §2.4, A17).
+(squared norm) is returned separately as the truncation diagnostic (docs/method.md §2.4, A17).
+These are the fast readout kernels of the network (``trace``, ``quad_x_all``); the moments that
+:func:`hybridcv.fock.simulate` reports for both layouts come from :mod:`hybridcv.fock.moments`.
 """
 
 from __future__ import annotations
@@ -94,3 +96,11 @@ def quad_variances(ket: jax.Array, mode: int) -> tuple[jax.Array, jax.Array]:
     a2 = 2.0 * jnp.real(_second_moment_a2(ket, mode))
     x, p = quad_x(ket, mode), quad_p(ket, mode)
     return diag + a2 - x**2, diag - a2 - p**2
+
+
+def ket_reduced_dm(ket: jax.Array, mode: int) -> jax.Array:
+    """``rho_k = Tr_{other modes} |psi><psi|`` of one mode, ``[b, i, j] = <i|rho_k|j>``, shape
+    ``(batch, D, D)``, without forming the full density matrix."""
+    s = jnp.moveaxis(ket, mode + 1, -1)
+    flat = s.reshape(s.shape[0], -1, s.shape[-1])
+    return jnp.einsum("bki,bkj->bij", flat, jnp.conj(flat))
