@@ -1,4 +1,4 @@
-"""The a_max trace-threshold search (paper-spec §5, rebuilt from the authors' code).
+"""The a_max trace-threshold search (docs/method.md §5, rebuilt from the authors' code).
 
 a_max bounds the encoding amplitudes (``a_max * sigmoid``), initialises the CV-layer r and a,
 and sets the ENOB amplitude range. The search, for an (M, L, cutoff) network:
@@ -12,30 +12,31 @@ and sets the ENOB amplitude range. The search, for an (M, L, cutoff) network:
    [0, 2pi); if the trace of the truncated state is below the threshold, a -= decrement and the
    pass counter resets, else the counter grows by one.
 
-The loop is one compiled ``lax.while_loop``. Deterministic for a seed; :func:`find_a_max` caches
-results on disk per (modes, layers, cutoff, seed, order, threshold).
+The loop is one compiled ``lax.while_loop`` around the network's own quantum pass
+(:func:`hybridcv.models.hybrid.quantum_layer`). Deterministic for a seed; :func:`find_a_max`
+caches results per (modes, layers, cutoff, seed, order, threshold, dtype) in ``amax.json`` of the
+hybridcv cache directory (:func:`hybridcv.io.cache_dir`; every new entry is logged).
 """
 
 from __future__ import annotations
 
 import functools
-import json
 import math
-import os
-import tempfile
-from pathlib import Path
 
 import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.fock import measure
+from hybridcv.fock.conventions import real_dtype
 from hybridcv.fock.validate import check_positive_int
-from hybridcv.models.hybrid import CV_NAMES, cv_layers, cv_shapes, encoded_kets
+from hybridcv.io import read_cache_table, write_cache_entry
+from hybridcv.models.hybrid import quantum_layer
 from hybridcv.models.spec import HybridSpec
+from hybridcv.models.vocab import AMPLITUDE_NAMES, CV_NAMES, N_FEATURES, TWO_PI, cv_shapes
 
 CONSECUTIVE_PASSES = 100
 MAX_ITERATIONS = 200_000
+CACHE_FILE = "amax.json"
 
 
 def initial_guess(cutoff: int, threshold: float = 0.99, step: float = 0.01) -> float:
@@ -57,7 +58,7 @@ def initial_guess(cutoff: int, threshold: float = 0.99, step: float = 0.01) -> f
 @functools.partial(jax.jit, static_argnames=("spec", "threshold"))
 def _search(spec: HybridSpec, guess: jax.Array, key: jax.Array, threshold: float):
     m = spec.modes
-    rdt = jnp.finfo(jnp.dtype(spec.dtype)).dtype
+    rdt = real_dtype(spec.dtype)
     dec = guess / 200.0
     shapes = cv_shapes(m, spec.layers)
 
@@ -65,18 +66,13 @@ def _search(spec: HybridSpec, guess: jax.Array, key: jax.Array, threshold: float
         keys = jax.random.split(k, len(CV_NAMES))
         cv = {}
         for name, kk in zip(CV_NAMES, keys, strict=True):
-            if name in ("r", "a"):
+            if name in AMPLITUDE_NAMES:
                 cv[name] = jnp.full(shapes[name], a, rdt)
             else:
-                cv[name] = jax.random.uniform(kk, shapes[name], rdt, 0.0, 2 * jnp.pi)
+                cv[name] = jax.random.uniform(kk, shapes[name], rdt, 0.0, TWO_PI)
         zero = jnp.zeros((), rdt)
-        enc = jnp.stack([a, zero, a, zero, zero]).astype(rdt)
-        kets = encoded_kets(spec, jnp.broadcast_to(enc, (1, m, 5)))
-        ket = kets[:, 0]
-        for w in range(1, m):
-            ket = ket[..., None] * kets[:, w].reshape((1,) + (1,) * (ket.ndim - 1) + (-1,))
-        ket = cv_layers(spec, cv, ket)
-        return measure.trace(ket)[0]
+        enc = jnp.stack([a, zero, a, zero, zero]).astype(rdt)  # S(a, 0), D(a, 0), K(0)
+        return quantum_layer(spec, jnp.broadcast_to(enc, (1, m, N_FEATURES)), cv)[1][0]
 
     def cond(c):
         a, count, _, it = c
@@ -108,11 +104,6 @@ def search_a_max(spec: HybridSpec, seed: int = 0, threshold: float = 0.99) -> fl
     return a
 
 
-def cache_dir() -> Path:
-    """``$HYBRIDCV_CACHE_DIR`` or ``~/.cache/hybridcv``."""
-    return Path(os.environ.get("HYBRIDCV_CACHE_DIR", Path.home() / ".cache" / "hybridcv"))
-
-
 def _cache_key(spec: HybridSpec, seed: int, threshold: float) -> str:
     return (f"M{spec.modes}-L{spec.layers}-c{spec.cutoff}-seed{seed}-{spec.encoding_order}"
             f"-thr{threshold}-{spec.dtype}")
@@ -121,30 +112,18 @@ def _cache_key(spec: HybridSpec, seed: int, threshold: float) -> str:
 def find_a_max(modes: int, layers: int, cutoff: int, threshold: float = 0.99, seed: int = 0,
                encoding_order: str = "SDK", dtype: str = "complex64",
                cache: bool = True) -> float:
-    """a_max for a hybrid network (paper-spec §5), cached on disk (JSON, one entry per key)."""
+    """a_max for a hybrid network (docs/method.md §5), cached on disk (``amax.json`` in the
+    hybridcv cache directory, one entry per key; a new entry is logged)."""
     check_positive_int("seed", seed, minimum=0)
     spec = HybridSpec(modes, layers, cutoff, encoding_order=encoding_order, dtype=dtype)
     key = _cache_key(spec, seed, threshold)
-    path = cache_dir() / "amax.json"
-    table: dict[str, float] = {}
-    if cache and path.exists():
-        try:
-            table = json.loads(path.read_text())
-        except (OSError, json.JSONDecodeError):
-            table = {}
+    if cache:
+        table = read_cache_table(CACHE_FILE)
         if key in table:
             return float(table[key])
     a = search_a_max(spec, seed, threshold)
     if cache:
-        table[key] = a
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-            with os.fdopen(fd, "w") as f:
-                json.dump(table, f, indent=1, sort_keys=True)
-            os.replace(tmp, path)
-        except OSError:
-            pass  # an unwritable cache only costs a recomputation
+        write_cache_entry(CACHE_FILE, key, a)
     return a
 
 

@@ -1,4 +1,5 @@
-"""The hybrid quantum-classical network (paper-spec §2): parameters and forward pass.
+"""The hybrid quantum-classical network (docs/method.md §2): its parameters and its forward
+pass — the one quantum forward pass of the package.
 
 ``x (B, 8) -> Dense(5M, linear) -> sigmoid scaling [a_max, 2pi, a_max, 2pi, 2pi] per mode ->
 encoding S(r, phi_r), D(a, phi_a), K(kappa) per mode (order configurable) -> L CV layers ->
@@ -9,6 +10,12 @@ Parameters are a plain pytree::
     {"dense_in": {"kernel": (8, 5M), "bias": (5M,)},
      "cv": {"theta_1": (L, K), ..., "k": (L, M)},      # PennyLane CVNeuralNetLayers shapes
      "dense_out": {"kernel": (M, 4), "bias": (4,)}}
+
+The quantum part is :func:`quantum_layer` (encoded kets -> product state -> :func:`cv_layers`
+-> homodyne readout), used by the plain and lossy forward passes (:func:`hybrid_forward`), by
+the parameter-shift layer (:mod:`hybridcv.models.param_shift`) and by the a_max search
+(:mod:`hybridcv.models.amax`). :func:`cv_layers` is the single place where the L CV layers run
+(through :func:`hybridcv.fock.circuit.apply_cv_layer`).
 """
 
 from __future__ import annotations
@@ -19,25 +26,23 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.fock import gates, measure
+from hybridcv.fock import gates
 from hybridcv.fock.circuit import apply_cv_layer, apply_to_ket, product_ket
+from hybridcv.fock.conventions import real_dtype
+from hybridcv.fock.density import apply_to_dm, ket_to_dm, product_dm
+from hybridcv.fock.homodyne import DEFAULT_GRID
+from hybridcv.fock.loss import apply_loss_all
 from hybridcv.models.dense import init_dense
+from hybridcv.models.lossy import IDEAL, METHODS, LossModel, homodyne_readout
 from hybridcv.models.spec import HybridSpec
-
-CV_NAMES = ("theta_1", "phi_1", "varphi_1", "r", "phi_r",
-            "theta_2", "phi_2", "varphi_2", "a", "phi_a", "k")
-AMPLITUDE_NAMES = ("r", "a")
-TWO_PI = 2.0 * np.pi
-# per-mode encoding features, mode-major: (r_S, phi_S, a_D, phi_D, kappa) (paper-spec §2.2)
-ENCODING_SCALE_KINDS = ("amp", "phase", "amp", "phase", "phase")
-
-
-def cv_shapes(modes: int, layers: int) -> dict[str, tuple[int, int]]:
-    """PennyLane ``CVNeuralNetLayers`` weight shapes: (L, K) for interferometer angles, K =
-    M(M-1)/2, and (L, M) for everything else."""
-    k = modes * (modes - 1) // 2
-    return {n: (layers, k if n in ("theta_1", "phi_1", "theta_2", "phi_2") else modes)
-            for n in CV_NAMES}
+from hybridcv.models.vocab import (
+    AMPLITUDE_NAMES,
+    CV_NAMES,
+    FEATURE_SCALES,
+    N_FEATURES,
+    TWO_PI,
+    cv_shapes,
+)
 
 
 class Forward(NamedTuple):
@@ -49,11 +54,11 @@ class Forward(NamedTuple):
 
 
 def init_hybrid(spec: HybridSpec, key: jax.Array, a_max: float) -> dict:
-    """Initial parameters (paper-spec §2.5): Glorot-uniform dense kernels, zero biases;
+    """Initial parameters (docs/method.md §2.5): Glorot-uniform dense kernels, zero biases;
     CV amplitudes r, a uniform on [0, a_max] (or the constant a_max); every phase, angle and
     Kerr k uniform on [0, 2pi]."""
     k_in, k_out, k_cv = jax.random.split(key, 3)
-    rdt = gates.real_dtype(spec.dtype)
+    rdt = real_dtype(spec.dtype)
     m = spec.modes
     cv = {}
     for name, k in zip(CV_NAMES, jax.random.split(k_cv, len(CV_NAMES)), strict=True):
@@ -66,7 +71,7 @@ def init_hybrid(spec: HybridSpec, key: jax.Array, a_max: float) -> dict:
         else:
             cv[name] = jax.random.uniform(k, shape, rdt, 0.0, TWO_PI)
     return {
-        "dense_in": init_dense(k_in, spec.n_in, 5 * m, rdt),
+        "dense_in": init_dense(k_in, spec.n_in, N_FEATURES * m, rdt),
         "cv": cv,
         "dense_out": init_dense(k_out, m, spec.n_out, rdt),
     }
@@ -79,7 +84,7 @@ def encoding_scale(spec: HybridSpec, a_max: float) -> np.ndarray:
     ``legacy_block_scaling`` the authors' quirk: five contiguous blocks of M scaled
     ``[a_max, 2pi, a_max, 2pi, 2pi]`` but read mode-major (equal only for M = 1).
     """
-    per = np.array([a_max if k == "amp" else TWO_PI for k in ENCODING_SCALE_KINDS])
+    per = np.array([a_max if k == "amp" else TWO_PI for k in FEATURE_SCALES])
     if spec.legacy_block_scaling:
         return np.repeat(per, spec.modes)
     return np.tile(per, spec.modes)
@@ -87,10 +92,10 @@ def encoding_scale(spec: HybridSpec, a_max: float) -> np.ndarray:
 
 def encode(spec: HybridSpec, params: dict, x: jax.Array, a_max: float) -> jax.Array:
     """Input layer and sigmoid scaling: ``(B, 8) -> (B, M, 5)`` gate parameters
-    ``(r_S, phi_S, a_D, phi_D, kappa)`` per mode."""
+    ``(r_S, phi_S, a_D, phi_D, kappa)`` per mode (:data:`hybridcv.models.vocab.FEATURES`)."""
     y = x @ params["dense_in"]["kernel"] + params["dense_in"]["bias"]
     scale = jnp.asarray(encoding_scale(spec, a_max), y.dtype)
-    return (jax.nn.sigmoid(y) * scale).reshape(y.shape[0], spec.modes, 5)
+    return (jax.nn.sigmoid(y) * scale).reshape(y.shape[0], spec.modes, N_FEATURES)
 
 
 def encoded_kets(spec: HybridSpec, enc: jax.Array) -> jax.Array:
@@ -100,7 +105,7 @@ def encoded_kets(spec: HybridSpec, enc: jax.Array) -> jax.Array:
     (coherent state), then the second gate's matrix, then the Kerr phase.
     """
     d, dt = spec.cutoff, spec.dtype
-    r_s, phi_s, a_d, phi_d, kappa = (enc[..., i] for i in range(5))
+    r_s, phi_s, a_d, phi_d, kappa = (enc[..., i] for i in range(N_FEATURES))
     if spec.encoding_order == "SDK":
         psi = gates.squeezed_vacuum(r_s, phi_s, d, dt)
         second = gates.displacement(a_d, phi_d, d, dt)
@@ -111,19 +116,55 @@ def encoded_kets(spec: HybridSpec, enc: jax.Array) -> jax.Array:
     return psi * gates.kerr_diag(kappa, d, dt)
 
 
-def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, applier=apply_to_ket,
-              after_layer=None) -> jax.Array:
-    """Apply the L CV layers (PennyLane CVNeuralNetLayers order) to a batched state.
+def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, eta: float = 1.0,
+              loss_after_last: bool = True) -> jax.Array:
+    """Apply the L CV layers (PennyLane ``CVNeuralNetLayers`` order) to a batched ket
+    ``(B, D^M)`` or density matrix ``(B, D^M, D^M)``; the one call site of
+    :func:`hybridcv.fock.circuit.apply_cv_layer` in the package.
 
-    ``applier`` chooses the state layout (ket or density matrix); ``after_layer(state)`` is an
-    optional channel after each layer (photon loss)."""
+    ``eta < 1``: a pure-loss channel of transmissivity ``eta`` on every mode after each layer
+    (after the last one only with ``loss_after_last``); a ket becomes a density matrix at the
+    first loss. Returns the final state in whichever layout it ended in.
+    """
     wires = tuple(range(spec.modes))
+    mixed = state.ndim == 2 * spec.modes + 1
     for layer in range(spec.layers):
         p = {n: cv[n][layer] for n in CV_NAMES}
+        applier = apply_to_dm if mixed else apply_to_ket
         state = apply_cv_layer(state, p, wires, spec.cutoff, spec.dtype, applier)
-        if after_layer is not None:
-            state = after_layer(state)
+        if eta < 1.0 and (loss_after_last or layer < spec.layers - 1):
+            if not mixed:
+                state, mixed = ket_to_dm(state), True
+            state = apply_loss_all(state, eta)
     return state
+
+
+def quantum_layer(spec: HybridSpec, enc: jax.Array, cv: dict, loss: LossModel = IDEAL,
+                  key: jax.Array | None = None, n_grid: int = DEFAULT_GRID,
+                  method: str = "auto") -> tuple[jax.Array, jax.Array]:
+    """The quantum part of the network: encoding gate parameters ``enc (B, M, 5)`` and CV
+    weights -> ``(<x> (B, M), trace (B,))``.
+
+    The encoded per-mode kets form a product state, the CV layers act on it
+    (:func:`cv_layers`) and every mode is read by homodyne detection
+    (:func:`hybridcv.models.lossy.homodyne_readout`). Under a lossy ``loss`` model, ``method=
+    "auto"`` keeps the state a ket up to the first loss and moves the loss after the *last* layer
+    into the readout (tracing out the other modes commutes with trace-preserving loss on them:
+    ``Tr_{j!=k} E^{(all)}(rho) = E^{(k)}(rho_k)``), so a one-layer network never forms its
+    ``D^{2M}`` density matrix; ``method="dm"`` runs density matrices from the encoded state on.
+    ``key`` draws the shots of a finite-shot readout.
+    """
+    if method not in METHODS:
+        raise ValueError(f"method {method!r} not in {list(METHODS)}")
+    kets = encoded_kets(spec, enc)  # (B, M, D)
+    all_dm = loss.has_layer_loss and method == "dm"
+    if all_dm:
+        state = product_dm([ket_to_dm(kets[:, w]) for w in range(spec.modes)])
+    else:
+        state = product_ket([kets[:, w] for w in range(spec.modes)])
+    state = cv_layers(spec, cv, state, loss.layer_eta, loss_after_last=all_dm)
+    moved = 1.0 if all_dm else loss.layer_eta  # the loss after the last layer, in the readout
+    return homodyne_readout(state, spec.modes, loss.readout_eta * moved, loss.shots, key, n_grid)
 
 
 def readout(params: dict, xq: jax.Array, trace: jax.Array) -> Forward:
@@ -133,10 +174,11 @@ def readout(params: dict, xq: jax.Array, trace: jax.Array) -> Forward:
     return Forward(jax.nn.softmax(logits, axis=-1), xq, trace)
 
 
-def hybrid_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float) -> Forward:
-    """Forward pass on a batch ``x (B, n_in)``; pure-state Fock simulation at ``spec.cutoff``."""
-    enc = encode(spec, params, x, a_max)
-    kets = encoded_kets(spec, enc)
-    ket = product_ket([kets[:, w] for w in range(spec.modes)])
-    ket = cv_layers(spec, params["cv"], ket)
-    return readout(params, measure.quad_x_all(ket), measure.trace(ket))
+def hybrid_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
+                   loss: LossModel = IDEAL, key: jax.Array | None = None,
+                   n_grid: int = DEFAULT_GRID, method: str = "auto") -> Forward:
+    """Forward pass on a batch ``x (B, n_in)``: Fock simulation at ``spec.cutoff``, pure-state
+    unless ``loss`` (a :class:`~hybridcv.models.lossy.LossModel`) puts loss in the circuit."""
+    xq, tr = quantum_layer(spec, encode(spec, params, x, a_max), params["cv"], loss, key,
+                           n_grid, method)
+    return readout(params, xq, tr)

@@ -1,13 +1,13 @@
-"""Beyond the paper: lossy hybrid networks, finite-shot homodyne readout, noise-aware training.
+"""The physics of a lossy network and of its readout: the loss model, and homodyne readout
+through loss and with finite shots (docs/method.md §11).
 
 **Loss model** (:class:`LossModel`). Every loss is the pure-loss channel of
-:mod:`hybridcv.fock.mixed` (transmissivity ``eta``, exact Kraus form) on every mode:
+:mod:`hybridcv.fock.loss` (transmissivity ``eta``, exact Kraus form) on every mode:
 
 * ``layer_eta``: after each CV layer. From the first loss on, the network runs on batched
-  density matrices ``(B, D^M, D^M)`` (stored as ket axes then bra axes) with the same gate
-  kernels. The loss after the *last* layer is exact to move into the readout (below), so a
-  one-layer network (network A) with loss needs no ``D^{2M}`` density matrix at all;
-  ``method="dm"`` forces the full density-matrix simulation (benchmarks, cross-checks);
+  density matrices (:mod:`hybridcv.fock.density`) with the same gate kernels. The loss after
+  the *last* layer is exact to move into the readout (below), so a one-layer network (network
+  A) with loss needs no ``D^{2M}`` density matrix at all;
 * ``detection_eta`` (loss before detection) and ``detector_efficiency`` (an inefficient homodyne
   detector is a perfect one behind a beamsplitter of transmissivity ``eta_d``) compose into one
   readout transmissivity ``eta_r = detection_eta * detector_efficiency``. Loss on other modes
@@ -16,35 +16,19 @@
   Tr(x rho)``, which holds exactly in the truncated basis too (``E_k`` never leaves it).
 
 **Finite-shot readout** (``shots = N``). Each mode's ``<x>`` is replaced by the mean of ``N``
-homodyne outcomes drawn from that mode's x-quadrature density (:func:`hybridcv.fock.mixed.
-sample_homodyne`; the detector sees the normalised state, so the sample mean estimates
-``<x>/Tr rho``, not the paper's unnormalised ``<x>``: the two agree to 1 % while the trace
-stays >= 0.99, as at initialisation inside a_max; training can lower the trace, e.g. to 0.83
-for network A at cutoff 11, see ``hybridcv cutoff-study``).
-Gradient: straight-through, ``xq = exact + stop_gradient(sample_mean - exact)``: the forward
-value is the shot-noisy readout (an unbiased estimate of the normalised ``<x>``) and the backward
-pass uses the Jacobian of the exact expectation. With a fixed key the samples are reproducible;
-the trainer passes a fresh key every step (and ``PRNGKey(0)`` for its evaluation passes).
-
-**Noise-aware training** (:func:`make_param_noise`): every step the forward pass sees the weights
-plus fresh Gaussian noise ``N(0, sigma^2)`` with the paper's Eq. 2 ranges,
-``sigma = R / (2^ENOB - 1)``: dense kernels and biases ``R = 2``, phases/angles/Kerr ``R = 2 pi``,
-amplitudes ``r, a``: ``R = max(|r|, |a|)`` of the *current* weights (stop-gradient). It reuses
-:func:`hybridcv.noise.sigma_tree` and :func:`hybridcv.noise.perturb`. The gradient of the
-perturbed weights with respect to the clean ones is the identity (the noise is additive and its
-scale carries no gradient), so the update is the gradient of the loss at the noisy point.
-
-Usage::
-
-    fwd = make_forward(spec, a_max, loss=0.9, detector_efficiency=0.95, shots=100)
-    Trainer(spec, config, data, a_max, forward_fn=fwd, param_noise=make_param_noise(6.0))
+homodyne outcomes drawn from that mode's x-quadrature density
+(:func:`hybridcv.fock.homodyne.sample_homodyne`; the detector sees the normalised state, so the
+sample mean estimates ``<x>/Tr rho``, not the paper's unnormalised ``<x>``: the two agree to 1 %
+while the trace stays >= 0.99, as at initialisation inside a_max; training can lower the trace,
+e.g. to 0.83 for network A at cutoff 11, see ``hybridcv cutoff-study``). Gradient:
+straight-through, ``xq = exact + stop_gradient(sample_mean - exact)``: the forward value is the
+shot-noisy readout (an unbiased estimate of the normalised ``<x>``) and the backward pass uses
+the Jacobian of the exact expectation. With a fixed key the samples are reproducible.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -52,13 +36,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.fock import measure, mixed
-from hybridcv.fock.circuit import product_ket
-from hybridcv.models.hybrid import Forward, cv_layers, encode, encoded_kets, readout
-from hybridcv.models.network import forward as plain_forward
-from hybridcv.models.spec import HybridSpec, Spec
+from hybridcv.fock import density, kets
+from hybridcv.fock.homodyne import DEFAULT_GRID, sample_homodyne
+from hybridcv.fock.loss import apply_loss_single
+from hybridcv.fock.moments import mode_moments
 
 SHOT_KEY_SALT = 0x5407  # folded into the step key so shot noise and weight noise are independent
+#: how a lossy circuit is simulated: ``auto`` (ket until the first loss, last loss moved into the
+#: readout) or ``dm`` (density matrices from the encoded state on; benchmarks, cross-checks)
+METHODS = ("auto", "dm")
 
 
 def _check_eta(name: str, value: Any) -> float:
@@ -106,190 +92,38 @@ class LossModel:
         return asdict(self)
 
 
-METHODS = ("auto", "dm")
+IDEAL = LossModel()
 
 
-def lossy_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
-                  model: LossModel, key: jax.Array | None = None,
-                  n_grid: int = mixed.DEFAULT_GRID, method: str = "auto") -> Forward:
-    """Forward pass of a hybrid network under ``model``; ``Forward(probs, xq, trace)``.
+def homodyne_readout(state: jax.Array, n_modes: int, readout_eta: float,
+                     shots: int | None = None, key: jax.Array | None = None,
+                     n_grid: int = DEFAULT_GRID) -> tuple[jax.Array, jax.Array]:
+    """``(<x> (B, M), trace (B,))`` read from a batched ket ``(B, D^M)`` or density matrix
+    ``(B, D^M, D^M)`` through a loss of transmissivity ``readout_eta`` on every mode, exactly or
+    as the mean of ``shots`` homodyne samples (module docstring; ``key`` draws them).
 
-    ``method="dm"`` runs the whole circuit on density matrices (from the encoded product state
-    on). ``"auto"`` gives the same result cheaper: the state stays a ket up to the first loss,
-    and the loss after the *last* layer is applied to each mode's reduced dm, since tracing out
-    the other modes commutes with (trace-preserving) loss on them: ``Tr_{j!=k} E^{(all)}(rho) =
-    E^{(k)}(rho_k)``. So a one-layer network with loss never forms its ``D^{2M}`` dm. ``key`` is
-    needed only for a finite-shot readout. Shapes as in
-    :func:`hybridcv.models.hybrid.hybrid_forward`.
+    An exact readout of a ket needs no reduced state: ``<x>`` scales by ``sqrt(readout_eta)``.
+    Otherwise each mode's reduced dm goes through the loss channel and is read (or sampled) there.
     """
-    if method not in METHODS:
-        raise ValueError(f"method {method!r} not in {list(METHODS)}")
-    enc = encode(spec, params, x, a_max)
-    kets = encoded_kets(spec, enc)  # (B, M, D)
-    m, eta = spec.modes, model.layer_eta
-    readout_eta = model.readout_eta
-    if model.has_layer_loss and method == "dm":
-        dm = mixed.product_dm([mixed.ket_to_dm(kets[:, w]) for w in range(m)])
-        dm = cv_layers(spec, params["cv"], dm, applier=mixed.apply_to_dm,
-                       after_layer=lambda s: mixed.apply_loss_all(s, eta))
-        tr = mixed.trace(dm)
-        rhos = jnp.stack([mixed.reduced_dm(dm, k) for k in range(m)], axis=1)  # (B, M, D, D)
-    elif model.has_layer_loss and spec.layers > 1:
-        spec1 = dataclasses.replace(spec, layers=1)
-
-        def layer(i):
-            return jax.tree_util.tree_map(lambda a: a[i:i + 1], params["cv"])
-
-        ket = cv_layers(spec1, layer(0), product_ket([kets[:, w] for w in range(m)]))
-        dm = mixed.ket_to_dm(ket)
-        for i in range(1, spec.layers):  # loss after layer i-1, then layer i on the dm
-            dm = cv_layers(spec1, layer(i), mixed.apply_loss_all(dm, eta),
-                           applier=mixed.apply_to_dm)
-        tr = mixed.trace(dm)
-        rhos = jnp.stack([mixed.reduced_dm(dm, k) for k in range(m)], axis=1)
-        readout_eta = readout_eta * eta
+    mixed = state.ndim == 2 * n_modes + 1
+    if not mixed:
+        tr = kets.trace(state)
+        if shots is None:
+            xq = kets.quad_x_all(state)
+            if readout_eta != 1.0:  # Tr(x E(rho_k)) = sqrt(eta) Tr(x rho_k) exactly
+                xq = xq * np.sqrt(readout_eta)
+            return xq, tr
+        rhos = jnp.stack([kets.ket_reduced_dm(state, k) for k in range(n_modes)], axis=1)
     else:
-        ket = cv_layers(spec, params["cv"], product_ket([kets[:, w] for w in range(m)]))
-        tr = measure.trace(ket)
-        readout_eta = readout_eta * eta  # loss after the only/last layer, moved to the readout
-        if model.shots is None:
-            # Tr(x E(rho_k)) = sqrt(eta) Tr(x rho_k) exactly (module docstring)
-            xq = measure.quad_x_all(ket) * np.sqrt(readout_eta)
-            return readout(params, xq, tr)
-        rhos = jnp.stack([mixed.ket_reduced_dm(ket, k) for k in range(m)], axis=1)
+        tr = density.trace(state)
+        rhos = jnp.stack([density.reduced_dm(state, k) for k in range(n_modes)], axis=1)
     if readout_eta < 1.0:
-        rhos = mixed.apply_loss_single(rhos, readout_eta)
-    xq = mixed.mode_moments(rhos)["quad_x"]
-    if model.shots is not None:
+        rhos = apply_loss_single(rhos, readout_eta)
+    xq = mode_moments(rhos)["quad_x"]
+    if shots is not None:
         if key is None:
             raise ValueError("a finite-shot readout needs a PRNG key")
         k = jax.random.fold_in(key, SHOT_KEY_SALT)
-        samples = mixed.sample_homodyne(k, rhos, model.shots, n_grid)
+        samples = sample_homodyne(k, rhos, shots, n_grid)
         xq = xq + jax.lax.stop_gradient(jnp.mean(samples, axis=-1) - xq)
-    return readout(params, xq, tr)
-
-
-def make_forward(spec: Spec, a_max: float | None, loss: float = 1.0,
-                 detector_efficiency: float = 1.0, shots: int | None = None,
-                 detection_loss: float = 1.0, n_grid: int = mixed.DEFAULT_GRID,
-                 method: str = "auto") -> Callable:
-    """A ``forward_fn(params, x, key) -> Forward`` for :class:`hybridcv.train.loop.Trainer`.
-
-    ``loss``: transmissivity after each CV layer; ``detection_loss``: transmissivity before
-    detection; ``detector_efficiency``: homodyne efficiency; ``shots``: N-shot readout (None =
-    exact); ``method``: ``"auto"`` or ``"dm"`` (see :func:`lossy_forward`). With every setting
-    ideal it is the plain forward pass. Classical specs accept only ideal settings
-    (``ValueError`` otherwise).
-    """
-    model = LossModel(loss, detection_loss, detector_efficiency, shots)
-    if not isinstance(spec, HybridSpec):
-        if not model.ideal:
-            raise ValueError("--loss, --detector-efficiency and --shots apply to hybrid "
-                             f"networks only, not to a {spec.kind} network")
-        return lambda p, x, key: plain_forward(spec, p, x, a_max)
-    if a_max is None:
-        raise ValueError("a hybrid network needs a resolved a_max (see resolve_a_max)")
-    if model.ideal:
-        return lambda p, x, key: plain_forward(spec, p, x, a_max)
-    if method not in METHODS:
-        raise ValueError(f"method {method!r} not in {list(METHODS)}")
-    return lambda p, x, key: lossy_forward(spec, p, x, a_max, model, key, n_grid, method)
-
-
-#: the record options that change the network at inference (weight noise is training only)
-INFERENCE_KEYS = ("loss", "detector_efficiency", "shots")
-
-
-def inference_options(options: Mapping[str, Any] | None) -> tuple[tuple[str, Any], ...]:
-    """The inference settings among a record's ``options``, as sorted, hashable pairs (a static
-    argument of jitted code); ``()`` for a plain run."""
-    return tuple(sorted((k, v) for k, v in (options or {}).items() if k in INFERENCE_KEYS))
-
-
-def forward_for(spec: Spec, a_max: float | None,
-                options: Mapping[str, Any] | tuple | None = None) -> Callable:
-    """:func:`make_forward` of the network a run was trained with, from its record ``options``
-    (or :func:`inference_options` pairs): ``forward_fn(params, x, key) -> Forward``."""
-    return make_forward(spec, a_max, **dict(inference_options(dict(options or ()))))
-
-
-# ---- noise-aware training ------------------------------------------------------------------
-def make_param_noise(bits: float, group: str = "all") -> Callable:
-    """``param_noise(key, params) -> params + N(0, sigma^2)`` with ``sigma = R / (2^bits - 1)``
-    per leaf (paper Eq. 2 ranges, module docstring), fresh for every key. ``group`` restricts the
-    noise to one parameter group of :mod:`hybridcv.noise.groups` (the rest get exactly none)."""
-    from hybridcv.noise import check_bits, perturb, sigma_tree
-
-    check_bits(bits)
-    bits = float(bits)
-
-    def param_noise(key: jax.Array, params: Any) -> Any:
-        sig = sigma_tree(jax.lax.stop_gradient(params), bits, group, other_bits=math.inf)
-        return perturb(key, params, sig)
-
-    return param_noise
-
-
-BEYOND_KEYS = ("loss", "detector_efficiency", "shots", "train_noise_bits")
-
-
-def record_options(kind: str, loss: float = 1.0, detector_efficiency: float = 1.0,
-                   shots: int | None = None, train_noise_bits: float | None = None) -> dict:
-    """The non-default beyond-the-paper settings of a run, as stored in its record and hashed
-    into its run id (an ideal run keeps its plain run id). Loss, detector efficiency and shots
-    act on hybrid networks only; weight noise during training on both kinds."""
-    options: dict[str, Any] = {}
-    if kind == "hybrid":
-        model = LossModel(loss, 1.0, detector_efficiency, shots)
-        if model.layer_eta < 1.0:
-            options["loss"] = model.layer_eta
-        if model.detector_efficiency < 1.0:
-            options["detector_efficiency"] = model.detector_efficiency
-        if model.shots is not None:
-            options["shots"] = model.shots
-    if train_noise_bits is not None:
-        if isinstance(train_noise_bits, bool) or not isinstance(train_noise_bits, (int, float)) \
-                or not train_noise_bits > 0:
-            raise ValueError(f"train_noise_bits must be a number > 0, got {train_noise_bits!r}")
-        options["train_noise_bits"] = float(train_noise_bits)
-    return options
-
-
-def trainer_kwargs(spec: Spec, a_max: float | None, loss: float = 1.0,
-                   detector_efficiency: float = 1.0, shots: int | None = None,
-                   train_noise_bits: float | None = None) -> tuple[dict, dict]:
-    """``(trainer_kwargs, options)`` for :func:`hybridcv.train.run.train_records`: the
-    ``forward_fn``/``param_noise`` hooks and the record options (only non-default settings, so
-    an ideal run keeps its plain run id)."""
-    kwargs: dict[str, Any] = {}
-    model = LossModel(loss, 1.0, detector_efficiency, shots)
-    if not model.ideal:
-        kwargs["forward_fn"] = make_forward(spec, a_max, loss, detector_efficiency, shots)
-    if train_noise_bits is not None:
-        kwargs["param_noise"] = make_param_noise(train_noise_bits)
-    kind = "hybrid" if model.ideal else getattr(spec, "kind", "hybrid")
-    options = record_options(kind, loss, detector_efficiency, shots, train_noise_bits)
-    return kwargs, options
-
-
-# ---- evaluation ----------------------------------------------------------------------------
-def accuracy_vs_shots(spec: HybridSpec, params: dict, a_max: float, x: Any, y: Any,
-                      shots: Sequence[int | None], repeats: int = 5, seed: int = 0,
-                      loss: float = 1.0, detector_efficiency: float = 1.0) -> list[dict]:
-    """Accuracy of trained ``params`` on ``(x, y)`` read out with N shots, for each N of
-    ``shots`` (``None`` = exact), over ``repeats`` independent shot keys: one row per N with the
-    mean and sd (``ddof=1``) of the accuracy."""
-    x = jnp.asarray(x, jnp.float32)
-    y = jnp.asarray(y)
-    rows = []
-    for n in shots:
-        fwd = jax.jit(make_forward(spec, a_max, loss, detector_efficiency, n))
-        reps = 1 if n is None else repeats
-        accs = []
-        for r in range(reps):
-            probs = fwd(params, x, jax.random.PRNGKey(seed * 1000 + r)).probs
-            accs.append(float(jnp.mean(jnp.argmax(probs, -1) == y)))
-        a = np.asarray(accs)
-        rows.append({"shots": n, "acc_mean": float(a.mean()),
-                     "acc_sd": float(a.std(ddof=1)) if a.size > 1 else 0.0, "repeats": reps})
-    return rows
+    return xq, tr

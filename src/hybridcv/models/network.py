@@ -1,4 +1,5 @@
-"""One interface over both kinds of network: init, forward, clipping, regularisation."""
+"""One interface over both kinds of network: init, the plain forward pass, clipping,
+regularisation."""
 
 from __future__ import annotations
 
@@ -7,8 +8,9 @@ import jax.numpy as jnp
 
 from hybridcv.models.classical import classical_forward, init_classical
 from hybridcv.models.dense import clip_dense
-from hybridcv.models.hybrid import AMPLITUDE_NAMES, Forward, hybrid_forward, init_hybrid
+from hybridcv.models.hybrid import Forward, hybrid_forward, init_hybrid
 from hybridcv.models.spec import HybridSpec, Spec
+from hybridcv.models.vocab import AMPLITUDE_NAMES
 
 
 def init_params(spec: Spec, key: jax.Array, a_max: float | None = None) -> dict:
@@ -45,7 +47,3 @@ def l1_amplitudes(params: dict) -> jax.Array:
         return jnp.zeros(())
     return sum(jnp.sum(jnp.abs(cv[n])) for n in AMPLITUDE_NAMES)
 
-
-def count_array_parameters(params: dict) -> int:
-    """Number of scalars in a parameter pytree (equals ``spec.n_params``)."""
-    return sum(int(a.size) for a in jax.tree_util.tree_leaves(params))

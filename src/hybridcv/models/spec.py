@@ -11,19 +11,19 @@ from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from hybridcv.fock.circuit import ENCODING_ORDERS
+from hybridcv.fock.conventions import DTYPES
 from hybridcv.fock.validate import check_positive_int
-from hybridcv.models.counting import classical_widths, count_parameters
-
-KINDS = ("hybrid", "classical")
-DTYPES = ("complex64", "complex128")
+from hybridcv.models.counting import classical_widths, hybrid_parameter_count
+from hybridcv.models.vocab import KINDS
 
 
 @dataclass(frozen=True)
 class HybridSpec:
-    """The hybrid network of paper-spec §2: Dense(8 -> 5M) -> sigmoid scaling -> encoding ->
-    L CV layers -> <x> per mode -> Dense(M -> 4) -> softmax.
+    """The hybrid network of docs/method.md §2: Dense(n_in -> 5M) -> sigmoid scaling -> encoding
+    -> L CV layers -> <x> per mode -> Dense(M -> n_out) -> softmax.
 
-    ``a_max=None`` means "run the trace-threshold search of §5" (:func:`hybridcv.models.amax`).
+    ``a_max=None`` means "run the trace-threshold search of docs/method.md §5"
+    (:func:`hybridcv.models.amax.resolve_a_max`).
     ``encoding_order``: ``"SDK"`` (Methods and code, default) or ``"DSK"`` (A2).
     ``amplitude_init``: ``"uniform"`` on [0, a_max] (paper, A5) or ``"constant"`` a_max (code).
     ``legacy_block_scaling`` reproduces the authors' block-scaling quirk (A4); off by default.
@@ -64,7 +64,8 @@ class HybridSpec:
 
     @property
     def n_params(self) -> int:
-        return count_parameters("hybrid", self.modes, self.layers)
+        """``5M(n_in + 1) + L (2M(M-1) + 7M) + n_out (M + 1)`` (docs/method.md §2.8)."""
+        return hybrid_parameter_count(self.modes, self.layers, self.n_in, self.n_out)
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)
@@ -72,7 +73,7 @@ class HybridSpec:
 
 @dataclass(frozen=True)
 class ClassicalSpec:
-    """The parameter-matched classical network of paper-spec §3 (widths from the authors'
+    """The parameter-matched classical network of docs/method.md §3 (widths from the authors'
     layer-matching rule, quirks included). ``input_activation``: ``"relu"`` (paper text, A13)
     or ``"linear"`` (the authors' code)."""
 

@@ -1,6 +1,12 @@
-"""ENOB noise analysis (paper-spec §8): ENOB <-> sigma, parameter groups and ranges, perturbing a
-trained network, robustness curves and near-ideal bits. Pure functions of (key, params, bits);
-no file I/O."""
+"""The ENOB noise model and analysis (docs/method.md §8): ENOB <-> sigma, parameter ranges per
+group, perturbing a network, the weight-noise hook of noise-aware training, robustness curves and
+near-ideal bits. Pure functions of (key, params, bits); no file I/O.
+
+Modules: ``enob`` (paper Eq. 2), ``groups`` (which leaves get noise, and their ranges),
+``perturb`` (Gaussian noise on a pytree), ``training`` (noise-aware training's hook), ``curves``
+(accuracy against ENOB over noise draws, near-ideal bits), ``select`` (which trained records a
+noise analysis evaluates).
+"""
 
 from hybridcv.noise.curves import (
     DEFAULT_BITS,
@@ -30,12 +36,22 @@ from hybridcv.noise.groups import (
     sigma_tree,
 )
 from hybridcv.noise.perturb import perturb, standard_normal_like
+from hybridcv.noise.select import (
+    PAPER_NEAR_IDEAL,
+    CurveJob,
+    curve_of,
+    plan_curves,
+    select_record,
+    trained_records,
+)
+from hybridcv.noise.training import training_noise
 
 __all__ = [
-    "DEFAULT_BITS", "DEFAULT_DRAWS", "GATE_GROUPS", "GROUPS", "NEAR_IDEAL_FRACTION",
-    "NOISELESS_BITS", "NearIdeal", "RobustnessCurve", "amplitude_range", "auto_bits_chunk",
-    "available_groups", "bits_grid", "check_bits", "check_group", "crossing", "draw_keys",
-    "enob_to_sigma", "group_mask", "leaf_groups", "masked_sigma_tree", "near_ideal",
-    "noisy_accuracies", "param_ranges", "perturb", "robustness_curve", "sigma_to_enob",
-    "sigma_tree", "standard_normal_like",
+    "CurveJob", "DEFAULT_BITS", "DEFAULT_DRAWS", "GATE_GROUPS", "GROUPS", "NEAR_IDEAL_FRACTION",
+    "NOISELESS_BITS", "NearIdeal", "PAPER_NEAR_IDEAL", "RobustnessCurve", "amplitude_range",
+    "auto_bits_chunk", "available_groups", "bits_grid", "check_bits", "check_group", "crossing",
+    "curve_of", "draw_keys", "enob_to_sigma", "group_mask", "leaf_groups", "masked_sigma_tree",
+    "near_ideal", "noisy_accuracies", "param_ranges", "perturb", "plan_curves", "robustness_curve",
+    "select_record", "sigma_to_enob", "sigma_tree", "standard_normal_like", "trained_records",
+    "training_noise",
 ]

@@ -1,4 +1,5 @@
-"""Robustness curves: accuracy of a trained network against the ENOB of its weights (§8, Fig. 4).
+"""Robustness curves: accuracy of a trained network against the ENOB of its weights
+(docs/method.md §8, Fig. 4).
 
 For every ENOB value ``E`` of a grid (default 0.5, 1.0, ..., 10.0) and every noise draw
 ``d = 0..D-1`` (default 10) the clean parameters get independent Gaussian noise of std
@@ -34,7 +35,7 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, NamedTuple
 
@@ -42,11 +43,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.models.lossy import forward_for, inference_options
 from hybridcv.models.spec import HybridSpec, Spec
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits
 from hybridcv.noise.groups import check_group, group_mask, masked_sigma_tree
 from hybridcv.noise.perturb import perturb
+from hybridcv.train.options import RunOptions
 
 DEFAULT_BITS_MIN = 0.5
 DEFAULT_BITS_MAX = 10.0
@@ -106,12 +107,20 @@ def auto_bits_chunk(spec: Spec, n_samples: int, n_bits: int, draws: int,
     return max(1, budget // per_bits)
 
 
+def inference_options(options: RunOptions | Mapping[str, Any] | None) -> RunOptions:
+    """The options that define the evaluated network (a record's ``options`` dict or
+    :class:`~hybridcv.train.options.RunOptions`), without the training-only weight noise."""
+    if not isinstance(options, RunOptions):
+        options = RunOptions.from_record(options)
+    return options.inference()
+
+
 def _split_accuracies(spec: Spec, params: Any, x: jax.Array, y: jax.Array, a_max: float | None,
-                      n_train: int, options: tuple = ()) -> jax.Array:
+                      n_train: int, options: RunOptions) -> jax.Array:
     """``[train accuracy, val accuracy]`` of one network on the concatenated sets; ``options``
-    (:func:`hybridcv.models.lossy.inference_options`) select a lossy or finite-shot network
-    (shot noise from the fixed key ``PRNGKey(0)``: common random numbers across the grid)."""
-    probs = forward_for(spec, a_max, options)(params, x, jax.random.PRNGKey(0)).probs
+    select a lossy or finite-shot network (shot noise from the fixed key ``PRNGKey(0)``: common
+    random numbers across the grid)."""
+    probs = options.forward(spec, a_max)(params, x, jax.random.PRNGKey(0)).probs
     hit = (jnp.argmax(probs, axis=-1) == y).astype(jnp.float32)
     return jnp.stack([jnp.mean(hit[:n_train]), jnp.mean(hit[n_train:])])
 
@@ -119,8 +128,9 @@ def _split_accuracies(spec: Spec, params: Any, x: jax.Array, y: jax.Array, a_max
 @functools.partial(jax.jit, static_argnames=("spec", "a_max", "n_train", "bits_chunk", "options"))
 def _grid(spec: Spec, a_max: float | None, n_train: int, bits_chunk: int | None, params: Any,
           mask: Any, other_bits: jax.Array, keys: jax.Array, bits: jax.Array, x: jax.Array,
-          y: jax.Array, options: tuple = ()) -> tuple[jax.Array, jax.Array]:
+          y: jax.Array, options: RunOptions | None = None) -> tuple[jax.Array, jax.Array]:
     # the group enters as a traced 0/1 mask: one compiled program per (spec, data, grid shape)
+    options = options or RunOptions()
     clean = _split_accuracies(spec, params, x, y, a_max, n_train, options)
 
     def one(b, k):
@@ -145,11 +155,13 @@ def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_trai
                      y_train: Any, x_val: Any, y_val: Any, a_max: float | None = None,
                      group: str = "all", other_bits: float = NOISELESS_BITS,
                      bits_chunk: int | str | None = "auto",
-                     options: Any = None) -> tuple[np.ndarray, np.ndarray]:
+                     options: RunOptions | Mapping[str, Any] | None = None
+                     ) -> tuple[np.ndarray, np.ndarray]:
     """The jitted core: ``(clean (2,), grid (n_bits, draws, 2))`` accuracies, last axis
     ``[train, val]``, for noise keys ``keys (n_bits, draws)`` and ENOB values ``bits (n_bits,)``.
-    ``options``: a record's beyond-the-paper options; the loss, detector efficiency and shots
-    among them define the network evaluated (as it was trained).
+    ``options``: the run's options (a record's ``options`` dict or
+    :class:`~hybridcv.train.options.RunOptions`); the loss, detector efficiency and shots among
+    them define the network evaluated (as it was trained).
 
     ``bits_chunk`` evaluates that many ENOB values at a time (``lax.map``; less memory, same
     result); ``None`` vmaps the whole grid at once; ``"auto"`` (default) picks
@@ -301,7 +313,8 @@ def robustness_curve(key: jax.Array, spec: Spec, params: Any, data: Any,
                      a_max: float | None = None, other_bits: float = NOISELESS_BITS,
                      common_noise: bool = True, bits_chunk: int | str | None = "auto",
                      meta: dict[str, Any] | None = None,
-                     options: dict[str, Any] | None = None) -> RobustnessCurve:
+                     options: RunOptions | Mapping[str, Any] | None = None
+                     ) -> RobustnessCurve:
     """Validation and training accuracy of ``params`` over the ENOB grid ``bits`` x ``draws``.
 
     ``data`` has ``x_train, y_train, x_val, y_val`` (:class:`hybridcv.train.loop.Data`).

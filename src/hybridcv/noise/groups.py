@@ -1,4 +1,4 @@
-"""Parameter groups and their value ranges for the ENOB noise analysis (paper-spec §8).
+"""Parameter groups and their value ranges for the ENOB noise analysis (docs/method.md §8).
 
 Every leaf of a parameter pytree belongs to exactly one *kind* and one *gate group*:
 
@@ -15,9 +15,11 @@ group               leaves                                     range R (``w_max 
                     varphi_1, varphi_2``                       BS period is pi: A18)
 ==================  =========================================  ==============================
 
-``max_amp = max(|r|, |a|)`` over the *trained* CV-layer weights (the authors' code), not the search
-a_max. The group ``all`` holds every leaf. The encoding layer has no weights of its own (its gate
-values come from ``dense_in``), so no noise is applied there or to the inputs.
+The groups themselves (:data:`hybridcv.models.vocab.GATE_GROUPS`) are part of the model's
+vocabulary. ``max_amp = max(|r|, |a|)`` over the *trained* CV-layer weights (the authors'
+code), not the search a_max. The group ``all`` holds every leaf. The encoding layer has no
+weights of its own (its gate values come from ``dense_in``), so no noise is applied there or to
+the inputs.
 
 A per-gate analysis gives one group ENOB ``E`` and every other leaf :data:`NOISELESS_BITS` (32, as
 the paper does): ``sigma = R / (2^32 - 1)``, about 1.5e-9 for a phase, far below float32
@@ -27,25 +29,16 @@ exactly zero noise outside the group.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import jax
 import jax.numpy as jnp
 
+from hybridcv.models.vocab import AMPLITUDE_NAMES, DENSE_LEAVES, GATE_GROUPS, GROUPS, TWO_PI
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits, sigma_unit
 
-GATE_GROUPS: dict[str, tuple[str, ...]] = {
-    "displacement": ("a", "phi_a"),
-    "squeezing": ("r", "phi_r"),
-    "kerr": ("k",),
-    "interferometer": ("theta_1", "theta_2", "phi_1", "phi_2", "varphi_1", "varphi_2"),
-}
-#: Every group name accepted by :func:`group_mask` / :func:`sigma_tree`, ``all`` first.
-GROUPS: tuple[str, ...] = ("all", *GATE_GROUPS, "dense")
-AMPLITUDE_NAMES = ("r", "a")
 DENSE_RANGE = 2.0
-PHASE_RANGE = 2.0 * math.pi
+PHASE_RANGE = TWO_PI
 
 _CV_GROUP = {name: g for g, names in GATE_GROUPS.items() for name in names}
 
@@ -69,7 +62,7 @@ def _leaf_group(path: tuple) -> str:
         if name not in _CV_GROUP:
             raise ValueError(f"unknown CV-layer parameter {leaf_name(path)!r}")
         return _CV_GROUP[name]
-    if parts and parts[-1] in ("kernel", "bias"):
+    if parts and parts[-1] in DENSE_LEAVES:
         return "dense"
     raise ValueError(f"parameter {leaf_name(path)!r} belongs to no noise group")
 

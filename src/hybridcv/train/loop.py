@@ -1,6 +1,6 @@
 """Training: pure loss and step, one epoch as a jit-compiled ``lax.scan``, seeds by ``vmap``.
 
-Paper-spec §4: Adam (lr 1e-3, Keras defaults beta = (0.9, 0.999), eps = 1e-7), batch 32 with
+docs/method.md §4: Adam (lr 1e-3, Keras defaults beta = (0.9, 0.999), eps = 1e-7), batch 32 with
 the data reshuffled every epoch from the run's seed (700 samples -> 22 updates, the last one of 28
 samples), categorical cross-entropy, L1 (lambda = 0.01) on the CV-layer amplitudes r and a (§2.6),
 dense kernels and biases clipped to [-1, 1] after every update.
@@ -30,16 +30,16 @@ import numpy as np
 import optax
 
 from hybridcv.fock.validate import check_positive_int
-from hybridcv.models.network import clip_params, forward, init_params, l1_amplitudes
+from hybridcv.models.forward import GRADIENTS, ForwardFn, make_forward
+from hybridcv.models.network import clip_params, init_params, l1_amplitudes
 from hybridcv.models.spec import Spec
 
 EPS_PROB = 1e-7  # Keras clips probabilities to [eps, 1 - eps] inside the cross-entropy
-GRADIENTS = ("autodiff", "parameter_shift")
 
 
 @dataclass(frozen=True)
 class TrainConfig:
-    """Training settings (paper-spec §4; all configurable)."""
+    """Training settings (docs/method.md §4; all configurable)."""
 
     epochs: int = 200
     batch_size: int = 32
@@ -47,7 +47,8 @@ class TrainConfig:
     l1: float = 0.01
     adam_eps: float = 1e-7
     #: "autodiff" (backprop through the simulation) or "parameter_shift" (the quantum layer's
-    #: gradient from shifted circuits only, as on hardware; hybridcv.train.param_shift)
+    #: gradient from shifted circuits only, as on hardware; hybridcv.models.param_shift): which
+    #: forward function the run's driver builds (:func:`hybridcv.models.make_forward`)
     gradient: str = "autodiff"
 
     def __post_init__(self) -> None:
@@ -105,24 +106,20 @@ class Trainer:
     """Compiled training of one spec: ``init`` a run state from a seed, run ``epoch``\\ s.
 
     ``a_max`` is the resolved encoding amplitude bound of a hybrid spec (ignored for classical
-    ones). ``param_noise(key, params) -> params`` optionally perturbs the parameters used for the
-    forward pass at every step (noise-aware training); ``forward_fn`` overrides the model's
-    forward pass (for example a lossy or finite-shot readout).
+    ones). ``forward(params, x, key) -> Forward`` is the network's forward function
+    (:func:`hybridcv.models.make_forward`: plain, lossy, finite-shot or parameter-shift; default
+    the one of ``config.gradient`` on the ideal network). ``param_noise(key, params) -> params``
+    optionally perturbs the parameters the forward pass sees at every training step
+    (noise-aware training, :func:`hybridcv.noise.training_noise`); evaluation uses the clean
+    parameters.
     """
 
     def __init__(self, spec: Spec, config: TrainConfig, data: Data, a_max: float | None = None,
-                 param_noise: Callable | None = None, forward_fn: Callable | None = None):
+                 forward: ForwardFn | None = None, param_noise: Callable | None = None):
         self.spec, self.config, self.data, self.a_max = spec, config, data, a_max
         self.optimizer = make_optimizer(config)
         self.param_noise = param_noise
-        self._forward = forward_fn or (lambda p, x, key: forward(spec, p, x, a_max))
-        if config.gradient == "parameter_shift":
-            if forward_fn is not None or getattr(spec, "kind", None) != "hybrid":
-                raise ValueError("gradient='parameter_shift' needs a hybrid spec and the "
-                                 "model's own forward pass (no forward_fn)")
-            from hybridcv.train.param_shift import parameter_shift_forward
-
-            self._forward = lambda p, x, key: parameter_shift_forward(spec, p, x, a_max)
+        self._forward = forward or make_forward(spec, a_max, gradient=config.gradient)
         n = int(data.x_train.shape[0])
         self.n_steps = -(-n // config.batch_size)
         self._epoch = jax.jit(jax.vmap(self._epoch_one, in_axes=(0, None)))
@@ -200,13 +197,15 @@ class Trainer:
 
 def train_ensemble(spec: Spec, config: TrainConfig, data: Data, seeds: list[int],
                    a_max: float | None = None, progress: Callable | None = None,
-                   **trainer_kwargs) -> tuple[Any, RunState, dict[str, np.ndarray]]:
-    """Train one vmapped program over ``seeds``.
+                   forward: ForwardFn | None = None, param_noise: Callable | None = None
+                   ) -> tuple[Any, RunState, dict[str, np.ndarray]]:
+    """Train one vmapped program over ``seeds`` (``forward``, ``param_noise``: see
+    :class:`Trainer`).
 
     Returns the initial parameters, the final run state and the metrics, arrays of shape
     ``(n_seeds, epochs + 1)`` (index 0 = untrained). ``progress(epoch, metrics)`` is called after
     each epoch with that epoch's metrics (numpy, one value per seed)."""
-    trainer = Trainer(spec, config, data, a_max, **trainer_kwargs)
+    trainer = Trainer(spec, config, data, a_max, forward=forward, param_noise=param_noise)
     state = trainer.init(list(seeds))
     initial_params = state.params
     history = [trainer.evaluate(state)]

@@ -1,16 +1,16 @@
-"""Train an ensemble of seeds of one spec and turn it into per-run records (plain dicts).
+"""Train an ensemble of seeds of one spec and turn it into run records (plain dicts, the schema
+of :mod:`hybridcv.records`).
 
 A record holds everything needed to reproduce, analyse and reload a run: the spec, the training
-config, the seed, the resolved a_max, per-epoch metrics (index 0 = untrained), the summary
-statistics, the initial and final parameters, wall time, device and library versions.
+config, the seed, the run options, the resolved a_max, per-epoch metrics (index 0 = untrained),
+the summary statistics, the initial and final parameters, wall time, device and library
+versions.
 """
 
 from __future__ import annotations
 
-import platform
 import time
 from collections.abc import Callable
-from importlib import metadata
 from typing import Any
 
 import jax
@@ -19,46 +19,24 @@ import numpy as np
 
 from hybridcv.data import load_dataset
 from hybridcv.models.amax import resolve_a_max
+from hybridcv.models.forward import ForwardFn
 from hybridcv.models.spec import HybridSpec, Spec
+from hybridcv.records import (
+    RECORD_VERSION,
+    device_name,
+    record_run_id,
+    tree_to_lists,
+    versions,
+)
 from hybridcv.train.loop import Data, TrainConfig, train_ensemble
-
-RECORD_VERSION = 1
+from hybridcv.train.options import RunOptions
 
 
 def paper_data(dtype=jnp.float32) -> Data:
-    """The paper's dataset (paper-spec §1) as device arrays."""
+    """The paper's dataset (docs/method.md §1) as device arrays."""
     ds = load_dataset()
     return Data(jnp.asarray(ds.x_train, dtype), jnp.asarray(ds.y_train),
                 jnp.asarray(ds.x_val, dtype), jnp.asarray(ds.y_val))
-
-
-def versions() -> dict[str, str]:
-    out = {"python": platform.python_version()}
-    for pkg in ("hybridcv", "jax", "jaxlib", "optax", "numpy", "scikit-learn"):
-        try:
-            out[pkg] = metadata.version(pkg)
-        except metadata.PackageNotFoundError:
-            pass
-    return out
-
-
-def device_name() -> str:
-    d = jax.devices()[0]
-    return f"{d.platform}:{getattr(d, 'device_kind', d.platform)}"
-
-
-def tree_to_lists(tree: Any) -> Any:
-    """Parameter pytree -> nested lists of floats (JSON)."""
-    return jax.tree_util.tree_map(lambda a: np.asarray(a).tolist(), tree)
-
-
-def tree_from_lists(tree: Any, dtype=np.float32) -> Any:
-    """Nested lists (from a record) -> parameter pytree of numpy arrays."""
-    if isinstance(tree, dict):
-        return {k: tree_from_lists(v, dtype) for k, v in tree.items()}
-    if isinstance(tree, list) and tree and isinstance(tree[0], dict):
-        return [tree_from_lists(v, dtype) for v in tree]
-    return np.asarray(tree, dtype=dtype)
 
 
 def _seed_slice(tree: Any, i: int) -> Any:
@@ -67,22 +45,33 @@ def _seed_slice(tree: Any, i: int) -> Any:
 
 def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
                   data: Data | None = None, a_max: float | None = None,
-                  progress: Callable | None = None, options: dict | None = None,
-                  **trainer_kwargs) -> list[dict]:
+                  progress: Callable | None = None, options: RunOptions | None = None,
+                  forward: ForwardFn | None = None,
+                  param_noise: Callable | None = None) -> list[dict]:
     """Train ``seeds`` of ``spec`` as one vmapped ensemble; one record per seed.
 
-    ``progress(epoch, metrics)`` is called after every epoch (see :func:`train_ensemble`).
-    ``options`` (for example the loss, shots or noise-aware settings of a beyond-the-paper run) is
-    stored in every record and enters its run id.
+    ``options`` (:class:`~hybridcv.train.options.RunOptions`) are stored in every record and
+    enter its run id; the network trains with their forward function (with
+    ``config.gradient``) unless ``forward`` is given. Noise-aware training
+    (``options.train_noise_bits``) needs its weight-noise hook ``param_noise``
+    (:func:`hybridcv.noise.training_noise`). ``progress(epoch, metrics)`` is called after every
+    epoch (see :func:`hybridcv.train.loop.train_ensemble`).
     """
     if not seeds:
         raise ValueError("need at least one seed")
+    options = RunOptions() if options is None else options
+    if options.train_noise_bits is not None and param_noise is None:
+        raise ValueError("options.train_noise_bits needs its weight-noise hook: pass "
+                         "param_noise=hybridcv.noise.training_noise(bits)")
     data = data or paper_data()
     if isinstance(spec, HybridSpec) and a_max is None:
         a_max = resolve_a_max(spec)
+    if forward is None:
+        forward = options.forward(spec, a_max, config.gradient)
     t0 = time.perf_counter()
     initial_params, state, metrics = train_ensemble(spec, config, data, list(seeds), a_max,
-                                                    progress, **trainer_kwargs)
+                                                    progress, forward=forward,
+                                                    param_noise=param_noise)
     jax.block_until_ready(state.params)
     wall = time.perf_counter() - t0
     common = {
@@ -96,11 +85,8 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
         "wall_time_s": wall / len(seeds),
         "device": device_name(),
         "versions": versions(),
+        "options": options.to_record(),
     }
-    if options:
-        common["options"] = dict(options)
-    from hybridcv.sweep.store import record_run_id
-
     records = []
     for i, seed in enumerate(seeds):
         m = {k: v[i].astype(float).tolist() for k, v in metrics.items()}

@@ -7,8 +7,9 @@ analytic gradients on quantum hardware"). This module gives such a rule for *eve
 parameter of the quantum part — the encoding gates of each sample and the CV-layer weights — and
 wraps the quantum layer ``enc (B, M, 5), cv -> <x> (B, M)`` in a ``jax.custom_vjp`` whose
 backward pass evaluates only shifted circuits. The classical dense layers around it keep ordinary
-backpropagation (they run on a classical computer). ``Trainer`` uses this with
-``TrainConfig(gradient="parameter_shift")``.
+backpropagation (they run on a classical computer). It is a variant of the one forward pass
+(:func:`hybridcv.models.forward.make_forward` with ``gradient="parameter_shift"``), which the
+trainer takes like any other forward function.
 
 What is exact here, and why
 ---------------------------
@@ -19,7 +20,7 @@ beamsplitter angles; two terms, shifts ``±π/2``), affine in a displacement amp
 Gaussian circuit only**: every encoding and every CV layer ends with Kerr gates, and the truncated
 D, S and BS blocks are not even unitary. None of those two-term rules is exact here (the ±π/2
 rule errs by 0.01-0.07 on network A's rotations, beamsplitter angle, D phase and Kerr, whose
-gradients there are 0.03-0.4; ``tests/train/test_param_shift.py``).
+gradients there are 0.03-0.4; ``tests/models/test_param_shift.py``).
 
 What survives exactly in the truncated simulation is *integer frequency structure*. Let a
 parameter φ enter only through exact diagonal phases: ``R(φ) = e^{iφn}``, ``K(κ) = e^{iκn²}``,
@@ -104,21 +105,10 @@ import jax.numpy as jnp
 import numpy as np
 from jax.flatten_util import ravel_pytree
 
-from hybridcv.fock import measure
-from hybridcv.fock.circuit import product_ket
-from hybridcv.models.hybrid import (
-    CV_NAMES,
-    Forward,
-    cv_layers,
-    cv_shapes,
-    encode,
-    encoded_kets,
-    readout,
-)
+from hybridcv.models.hybrid import Forward, encode, quantum_layer, readout
 from hybridcv.models.spec import HybridSpec
+from hybridcv.models.vocab import CV_NAMES, FEATURES, N_FEATURES, cv_shapes
 
-#: per-mode encoding features, in the order :func:`hybridcv.models.hybrid.encode` returns them
-FEATURES = ("r_s", "phi_s", "a_d", "phi_d", "kappa")
 #: default amplitude shift s of the finite-difference fallback, by the spec's complex dtype
 DEFAULT_AMPLITUDE_SHIFT = {"complex64": 3e-3, "complex128": 1e-5}
 #: shifted circuits evaluated at once in the backward pass (bounds memory: CHUNK x B kets)
@@ -164,7 +154,7 @@ def _select_rows(a: np.ndarray, n: int) -> list[int]:
     return sorted(chosen)
 
 
-@functools.cache
+@functools.lru_cache(maxsize=256)
 def trig_rule(frequencies: tuple[int, ...]) -> ShiftRule:
     """Exact shift rule for ``f(θ) = c_0 + Σ_{ω∈Ω} a_ω cos ωθ + b_ω sin ωθ`` (integer ω > 0).
 
@@ -186,15 +176,6 @@ def trig_rule(frequencies: tuple[int, ...]) -> ShiftRule:
     return ShiftRule("trig", tuple(np.concatenate([s, -s]).tolist()),
                      tuple(np.concatenate([c / 2, -c / 2]).tolist()),
                      tuple(int(f) for f in w), True)
-
-
-def equidistant_weights(r: int) -> tuple[np.ndarray, np.ndarray]:
-    """Closed form for ``Ω = {1..R}``: shifts ``x_μ = (2μ-1)π/(2R)``, μ = 1..2R, weights
-    ``(-1)^{μ-1} / (4R sin²(x_μ/2))`` (Wierichs et al. 2022). For tests of
-    :func:`trig_rule`."""
-    mu = np.arange(1, 2 * r + 1)
-    x = (2.0 * mu - 1.0) * np.pi / (2.0 * r)
-    return x, (-1.0) ** (mu - 1) / (4.0 * r * np.sin(x / 2.0) ** 2)
 
 
 def amplitude_rule(kind: str, s: float) -> ShiftRule:
@@ -272,15 +253,6 @@ def resolve_shift(spec: HybridSpec, amplitude_shift: float | None) -> float:
 
 
 # ---- the quantum layer ----------------------------------------------------------------------
-def circuit_outputs(spec: HybridSpec, enc: jax.Array, cv: dict) -> tuple[jax.Array, jax.Array]:
-    """The quantum layer of :func:`hybridcv.models.hybrid.hybrid_forward`: encoding gate
-    parameters ``enc (B, M, 5)`` and CV weights -> ``(<x> (B, M), trace (B,))``."""
-    kets = encoded_kets(spec, enc)
-    ket = product_ket([kets[:, w] for w in range(spec.modes)])
-    ket = cv_layers(spec, cv, ket)
-    return measure.quad_x_all(ket), measure.trace(ket)
-
-
 @dataclass(frozen=True)
 class ShiftPlan:
     """Every shifted configuration of one backward pass, as constant matrices.
@@ -301,9 +273,9 @@ class ShiftPlan:
     enc_rules: tuple[tuple[str, ShiftRule], ...]
 
 
-@functools.cache
+@functools.lru_cache(maxsize=32)
 def shift_plan(spec: HybridSpec, amplitude_shift: float) -> ShiftPlan:
-    """The plan for ``spec`` (cached per spec and shift)."""
+    """The plan for ``spec`` (cached per spec and shift, the 32 most recent)."""
     shapes = cv_shapes(spec.modes, spec.layers)
     cv_rules, flat_rules = [], []
     for name in sorted(CV_NAMES):  # ravel_pytree flattens a dict in sorted-key order
@@ -332,16 +304,17 @@ def _shifted_xq(spec: HybridSpec, plan: ShiftPlan, enc: jax.Array, cv: dict):
     n_cv, m = plan.n_cv, spec.modes
 
     def at(d):
-        return circuit_outputs(spec, enc + d[n_cv:].reshape(m, 5).astype(enc.dtype),
-                               unravel(flat + d[:n_cv]))[0]
+        return quantum_layer(spec, enc + d[n_cv:].reshape(m, N_FEATURES).astype(enc.dtype),
+                             unravel(flat + d[:n_cv]))[0]
 
     deltas = jnp.asarray(plan.delta, flat.dtype)
     return jax.lax.map(at, deltas, batch_size=min(CHUNK, deltas.shape[0])), unravel
 
 
-@functools.cache
-def quantum_layer(spec: HybridSpec, amplitude_shift: float) -> Callable:
-    """``layer(enc, cv) -> (<x> (B, M), trace (B,))`` whose VJP uses only shifted circuits.
+@functools.lru_cache(maxsize=16)
+def parameter_shift_layer(spec: HybridSpec, amplitude_shift: float) -> Callable:
+    """``layer(enc, cv) -> (<x> (B, M), trace (B,))`` whose VJP uses only shifted circuits
+    (one compiled closure per spec and shift; the 16 most recent are kept).
 
     The trace is a simulation diagnostic (not observable on hardware): its cotangent is
     ignored, so callers must not differentiate it (:func:`parameter_shift_forward` stops it).
@@ -350,7 +323,7 @@ def quantum_layer(spec: HybridSpec, amplitude_shift: float) -> Callable:
 
     @jax.custom_vjp
     def layer(enc, cv):
-        return circuit_outputs(spec, enc, cv)
+        return quantum_layer(spec, enc, cv)
 
     def fwd(enc, cv):
         return layer(enc, cv), (enc, cv)
@@ -375,7 +348,8 @@ def parameter_shift_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max:
     if not isinstance(spec, HybridSpec):
         raise ValueError(f"parameter-shift gradients need a hybrid spec, got {spec.kind!r}")
     enc = encode(spec, params, x, a_max)
-    xq, tr = quantum_layer(spec, resolve_shift(spec, amplitude_shift))(enc, params["cv"])
+    xq, tr = parameter_shift_layer(spec, resolve_shift(spec, amplitude_shift))(enc,
+                                                                                params["cv"])
     return readout(params, xq, jax.lax.stop_gradient(tr))
 
 
@@ -388,18 +362,6 @@ def parameter_shift_grad(spec: HybridSpec, params: dict, x: jax.Array, a_max: fl
         return loss(p, parameter_shift_forward(spec, p, x, a_max, amplitude_shift))
 
     return jax.value_and_grad(f)(params)
-
-
-def quantum_jacobians(spec: HybridSpec, enc: jax.Array, cv: dict,
-                      amplitude_shift: float | None = None) -> tuple[jax.Array, dict]:
-    """Parameter-shift Jacobians of ``<x>``: ``(J_enc (B, M_out, M, 5), {name: (B, M_out,
-    *shape)})`` with ``J_enc[b, k, m, i] = d<x_k>_b / d enc[b, m, i]`` (for tests)."""
-    plan = shift_plan(spec, resolve_shift(spec, amplitude_shift))
-    ys, unravel = _shifted_xq(spec, plan, enc, cv)
-    w = jnp.asarray(plan.weights, ys.dtype)
-    j_cv = jax.vmap(jax.vmap(unravel))(jnp.einsum("pt,tbk->bkp", w[: plan.n_cv], ys))
-    j_enc = jnp.einsum("qt,tbk->bkq", w[plan.n_cv:], ys)
-    return j_enc.reshape(enc.shape[0], spec.modes, spec.modes, 5), j_cv
 
 
 # ---- counting -------------------------------------------------------------------------------
@@ -435,8 +397,8 @@ def circuit_evaluations(spec: HybridSpec, batch_size: int = 32,
             "batch_size": batch_size, "per_step": batch_size * per_sample}
 
 
-__all__ = ["DEFAULT_AMPLITUDE_SHIFT", "FEATURES", "ShiftPlan", "ShiftRule", "amplitude_rule",
-           "circuit_evaluations", "circuit_outputs", "cv_rule", "encoding_rule",
-           "equidistant_weights", "kerr_frequencies", "parameter_shift_forward",
-           "parameter_shift_grad", "quantum_jacobians", "quantum_layer", "shift_plan",
-           "trig_rule"]
+
+__all__ = ["DEFAULT_AMPLITUDE_SHIFT", "ShiftPlan", "ShiftRule", "amplitude_rule",
+           "circuit_evaluations", "cv_rule", "encoding_rule", "kerr_frequencies",
+           "parameter_shift_forward", "parameter_shift_grad", "parameter_shift_layer",
+           "resolve_shift", "shift_plan", "trig_rule"]
