@@ -12,22 +12,42 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import sys
 import uuid
 from collections.abc import Iterator
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hybridcv.sweep.executors import (
-    MissingDependencyError,
-    SlurmOptions,
-    SweepResult,
-    _Bar,
-    note_failure,
-)
+from hybridcv.sweep.progress import ProgressBar, SweepResult
 from hybridcv.sweep.study import Task
-from hybridcv.sweep.worker import read_progress, run_task
+from hybridcv.sweep.worker import note_failure, read_progress, run_task
 
 POLL_S = 0.5
+
+
+class MissingDependencyError(RuntimeError):
+    """An optional dependency (Dask, dask-jobqueue) is not installed."""
+
+
+@dataclass(frozen=True)
+class SlurmOptions:
+    """A SLURM job per Dask worker (dask-jobqueue ``SLURMCluster``); one task at a time each.
+
+    ``cores`` CPUs and ``memory`` are reserved per job; ``gpus`` adds ``--gres=gpu:N``;
+    ``prologue`` lines run before the worker starts (``module load ...``, ``source venv``);
+    ``extra`` are further ``#SBATCH`` options (``--constraint=...``).
+    """
+
+    queue: str | None = None
+    account: str | None = None
+    walltime: str = "04:00:00"
+    memory: str = "8GB"
+    cores: int = 1
+    gpus: int = 0
+    prologue: tuple[str, ...] = ()
+    extra: tuple[str, ...] = ()
+    python: str = field(default_factory=lambda: sys.executable)
 
 
 def import_distributed() -> Any:
@@ -122,7 +142,7 @@ def dask_client(executor: str, workers: int | None, scheduler: str | None,
                 cluster.close()
 
 
-def run_on_dask(todo: list[tuple[Task, dict, int]], bar: _Bar, result: SweepResult,
+def run_on_dask(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: SweepResult,
                 study_dir: Path, *, executor: str, workers: int | None,
                 scheduler: str | None, scheduler_file: str | None,
                 slurm: SlurmOptions | None) -> None:

@@ -22,24 +22,24 @@ the manifest (the study definition and its tasks and run ids), read by ``sweep s
 
 from __future__ import annotations
 
-import json
 import os
-import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hybridcv.sweep.store import ensure_writable_dir, has_record, write_json_atomic
+from hybridcv.io import ensure_writable_dir, read_json, write_json_atomic
+from hybridcv.sweep import dask_executor
+from hybridcv.sweep.dask_executor import MissingDependencyError, SlurmOptions
+from hybridcv.sweep.progress import ProgressBar, SweepResult
 from hybridcv.sweep.study import Study, Task, study_from_dict
 from hybridcv.sweep.worker import (
     clear_file,
+    enable_compile_cache,
     error_path,
     missing,
     run_task,
     task_payload,
-    write_error,
 )
 
 __all__ = [
@@ -59,47 +59,6 @@ MANIFEST = "study.json"
 MANIFEST_FORMAT = "hybridcv-study"
 MANIFEST_VERSION = 1
 EXECUTORS = ("local", "dask", "slurm")
-
-
-class MissingDependencyError(RuntimeError):
-    """An optional dependency (Dask, dask-jobqueue) is not installed."""
-
-
-@dataclass(frozen=True)
-class SlurmOptions:
-    """A SLURM job per Dask worker (dask-jobqueue ``SLURMCluster``); one task at a time each.
-
-    ``cores`` CPUs and ``memory`` are reserved per job; ``gpus`` adds ``--gres=gpu:N``;
-    ``prologue`` lines run before the worker starts (``module load ...``, ``source venv``);
-    ``extra`` are further ``#SBATCH`` options (``--constraint=...``).
-    """
-
-    queue: str | None = None
-    account: str | None = None
-    walltime: str = "04:00:00"
-    memory: str = "8GB"
-    cores: int = 1
-    gpus: int = 0
-    prologue: tuple[str, ...] = ()
-    extra: tuple[str, ...] = ()
-    python: str = field(default_factory=lambda: sys.executable)
-
-
-@dataclass
-class SweepResult:
-    """What a :func:`run_study` call did."""
-
-    study_dir: Path
-    planned_runs: int = 0
-    already_done: int = 0
-    trained: int = 0
-    tasks_run: int = 0
-    failed: list[tuple[str, str]] = field(default_factory=list)
-    wall_time_s: float = 0.0
-
-    @property
-    def ok(self) -> bool:
-        return not self.failed
 
 
 # ---- planning ---------------------------------------------------------------------------------
@@ -151,7 +110,7 @@ def write_manifest(study: Study, study_dir: str | os.PathLike, force: bool = Fal
     path = Path(study_dir) / MANIFEST
     if path.exists():
         try:
-            old = study_from_dict(json.loads(path.read_text())["study"])
+            old = study_from_dict(read_json(path)["study"])
         except (OSError, ValueError, KeyError, TypeError):
             old = None
         if old is not None and old.definition() == study.definition():
@@ -175,51 +134,14 @@ def read_manifest(study_dir: str | os.PathLike) -> Study:
     if not path.is_file():
         raise FileNotFoundError(f"{str(study_dir)!r} has no {MANIFEST}; it is not a study folder "
                                 f"(run 'hybridcv sweep run STUDY.toml --output {study_dir}')")
-    try:
-        d = json.loads(path.read_text())
-    except json.JSONDecodeError as exc:
-        raise ValueError(f"{str(path)!r} is not valid JSON: {exc}") from None
+    d = read_json(path)
     if not isinstance(d, dict) or d.get("format") != MANIFEST_FORMAT:
         raise ValueError(f"{str(path)!r} is not a hybridcv study manifest")
     return study_from_dict(d["study"], source=str(path)).with_output(study_dir)
 
 
-# ---- progress ---------------------------------------------------------------------------------
-class _Bar:
-    """A tqdm bar over runs (fractional while an ensemble trains), on stderr; no-op if disabled."""
-
-    def __init__(self, total: int, initial: int, enabled: bool | None, desc: str):
-        self.value = float(initial)
-        self._bar = None
-        if enabled is False:
-            return
-        from tqdm.auto import tqdm
-
-        self._bar = tqdm(total=total, initial=initial, desc=desc, unit="run", file=sys.stderr,
-                         smoothing=0.0, dynamic_ncols=True, mininterval=0.5,
-                         disable=None if enabled is None else False,
-                         bar_format="{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total} runs "
-                                    "[{elapsed}<{remaining}{postfix}]")
-
-    def set(self, value: float) -> None:
-        value = max(value, self.value)
-        if self._bar is not None and value > self.value:
-            self._bar.update(value - self.value)
-        self.value = value
-
-    def note(self, text: str) -> None:
-        if self._bar is not None and not self._bar.disable:
-            self._bar.write(text, file=sys.stderr)
-        else:
-            print(text, file=sys.stderr)
-
-    def close(self) -> None:
-        if self._bar is not None:
-            self._bar.close()
-
-
 # ---- running ----------------------------------------------------------------------------------
-def _run_local(todo: list[tuple[Task, dict, int]], bar: _Bar, result: SweepResult,
+def _run_local(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: SweepResult,
                study_dir: Path) -> None:
     order = sorted(range(len(todo)), key=lambda k: (todo[k][0].cost, k))
     for task, payload, n_missing in (todo[k] for k in order):
@@ -258,8 +180,6 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
     if executor not in EXECUTORS:
         raise ValueError(f"executor {executor!r} not in {list(EXECUTORS)}")
     if executor != "local":  # fail before touching anything when the extra is missing
-        from hybridcv.sweep import dask_executor
-
         (dask_executor.import_jobqueue if executor == "slurm" else
          dask_executor.import_distributed)()
     t0 = time.perf_counter()
@@ -284,33 +204,18 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
         result.wall_time_s = time.perf_counter() - t0
         return result
     desc = study.name if shard is None else f"{study.name} [shard {shard[0]}/{shard[1]}]"
-    bar = _Bar(planned, planned - n_missing, progress, desc)
+    bar = ProgressBar(planned, planned - n_missing, progress, desc)
     try:
         if executor == "local":
             if compile_cache is not None:
-                from hybridcv.sweep.worker import enable_compile_cache
-
                 enable_compile_cache(compile_cache)
             _run_local(todo, bar, result, out_dir)
         else:
-            from hybridcv.sweep.dask_executor import run_on_dask
-
-            run_on_dask(todo, bar, result, out_dir, executor=executor, workers=workers,
-                        scheduler=scheduler, scheduler_file=scheduler_file, slurm=slurm)
+            dask_executor.run_on_dask(todo, bar, result, out_dir, executor=executor,
+                                      workers=workers, scheduler=scheduler,
+                                      scheduler_file=scheduler_file, slurm=slurm)
     finally:
         bar.close()
     result.wall_time_s = time.perf_counter() - t0
     return result
 
-
-def note_failure(study_dir: Path, task: Task, payload: dict, exc: BaseException) -> None:
-    """Write the error file of a task that failed without writing one (a lost worker)."""
-    if not error_path(study_dir, task.task_id).exists():
-        try:
-            write_error(study_dir, payload, exc, where="client")
-        except OSError:
-            pass
-
-
-def all_done(study_dir: str | os.PathLike, task: Task) -> bool:
-    return all(has_record(study_dir, r) for r in task.run_ids)

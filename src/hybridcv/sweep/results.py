@@ -14,8 +14,8 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hybridcv.records import RUNS_DIR, iter_records
 from hybridcv.sweep.executors import read_manifest
-from hybridcv.sweep.store import RUNS_DIR, iter_records
 from hybridcv.sweep.worker import ERRORS_DIR, error_path
 
 __all__ = ["TABLE_COLUMNS", "SizeStatus", "StudyStatus", "collect_table", "study_status",

@@ -1,6 +1,7 @@
 """Study specs: a sweep of network sizes x seeds, loaded from TOML and expanded into tasks and runs.
 
-A study file (``configs/paper.toml`` is the paper's study, paper-spec §4 and A8)::
+A study file (the packaged ``paper`` study, ``hybridcv/configs/paper.toml``, is the paper's
+study, docs/method.md §4 and A8)::
 
     name = "paper"                  # [A-Za-z0-9_.-]+; default: the file's stem
     description = "..."             # optional, free text
@@ -13,6 +14,13 @@ A study file (``configs/paper.toml`` is the paper's study, paper-spec §4 and A8
     learning_rate = 0.001
     l1 = 0.01
     adam_eps = 1e-7
+    gradient = "autodiff"           # or "parameter_shift" (hybrid groups only, no loss/shots)
+
+    [beyond]                        # RunOptions, all optional (default: the paper's network)
+    loss = 0.9                      # transmissivity after each CV layer (hybrid only)
+    detector_efficiency = 0.95      # homodyne efficiency (hybrid only)
+    shots = 100                     # N-shot readout (hybrid only)
+    train_noise_bits = 6            # noise-aware training (both kinds)
 
     [[group]]                       # one or more groups; each is a grid modes x layers (x cutoffs)
     kind = "hybrid"                 # "hybrid" or "classical"
@@ -26,9 +34,14 @@ A study file (``configs/paper.toml`` is the paper's study, paper-spec §4 and A8
 
 Every (kind, modes, layers, cutoff) may appear in one group only. A **task** is one size x a chunk
 of at most ``chunk_size`` of its seeds, trained as one vmapped ensemble; a **run** is one network
-(one size and one seed), identified by :func:`hybridcv.sweep.store.run_id` of its spec, training
-config and seed. Loading validates everything and raises ``ValueError``/``TypeError`` naming the
-file, the key and the allowed values.
+(one size and one seed), identified by :func:`hybridcv.records.run_id` of its spec, training
+config, seed and run options. Loading validates everything and raises ``ValueError``/
+``TypeError`` naming the file, the key and the allowed values.
+
+The small jobs of the CLI are studies too: :func:`configure` adapts a packaged study (``compare``,
+``cutoff-study``) to command-line settings, and :func:`single_network_study` wraps one network
+and its seeds (``hybridcv train``), so every front end resumes, distributes and takes every run
+option the same way.
 """
 
 from __future__ import annotations
@@ -42,22 +55,25 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.models.spec import Spec, make_spec
-from hybridcv.sweep.store import run_id
+from hybridcv.models.vocab import KINDS
+from hybridcv.records import run_id
 from hybridcv.train.loop import TrainConfig
+from hybridcv.train.options import RunOptions
 
 __all__ = [
-    "KINDS",
     "Run",
     "Size",
     "Study",
     "Task",
+    "configure",
     "load_study",
     "packaged_studies",
+    "read_study_table",
     "resolve_study_path",
+    "single_network_study",
     "study_from_dict",
 ]
 
-KINDS = ("hybrid", "classical")
 DEFAULT_CHUNK_SIZE = 10
 TOP_KEYS = ("name", "description", "output", "chunk_size", "train", "beyond", "group")
 GROUP_KEYS = ("kind", "modes", "layers", "cutoffs", "seeds", "chunk_size")
@@ -66,6 +82,8 @@ SPEC_OPTIONS: dict[str, tuple[str, ...]] = {
     "classical": ("input_activation",),
 }
 TRAIN_KEYS = tuple(f.name for f in fields(TrainConfig))
+TRAIN_INTS = ("epochs", "batch_size")
+TRAIN_STRINGS = ("gradient",)
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -87,6 +105,22 @@ class Size:
         """``hybrid-M2-L1-c11`` / ``classical-M2-L1``: unique within a study."""
         base = f"{self.kind}-M{self.modes}-L{self.layers}"
         return base if self.cutoff is None else f"{base}-c{self.cutoff}"
+
+    @classmethod
+    def of_spec(cls, spec: Spec, seeds: Iterable[int], chunk_size: int | None = None) -> Size:
+        """The size of ``spec`` with ``seeds`` (one task for all of them by default): its
+        options are the spec's non-default study options, so ``size.spec() == spec``."""
+        seeds = tuple(int(s) for s in seeds)
+        defaults = {f.name: f.default for f in fields(type(spec))}
+        options = tuple(sorted((k, getattr(spec, k)) for k in SPEC_OPTIONS[spec.kind]
+                               if getattr(spec, k) != defaults[k]))
+        size = cls(spec.kind, spec.modes, spec.layers, getattr(spec, "cutoff", None), seeds,
+                   chunk_size or max(len(seeds), 1), options)
+        if size.spec() != spec:
+            raise ValueError(f"a study cannot express the network {spec.to_dict()} (only the "
+                             f"options {', '.join(SPEC_OPTIONS[spec.kind])} may differ from the "
+                             "defaults)")
+        return size
 
     def spec(self) -> Spec:
         kw = dict(self.options)
@@ -168,15 +202,12 @@ class Study:
     source: str | None = field(default=None, compare=False)
     #: beyond-the-paper settings for every run (``[beyond]``: loss, detector_efficiency, shots,
     #: train_noise_bits); they enter the records' options and run ids
-    beyond: tuple[tuple[str, Any], ...] = ()
+    beyond: RunOptions = field(default_factory=RunOptions)
 
-    def run_options(self, kind: str) -> dict[str, Any] | None:
-        """The record options of a run of ``kind`` in this study (None for a plain run)."""
-        if not self.beyond:
-            return None
-        from hybridcv.models.lossy import record_options
-
-        return record_options(kind, **dict(self.beyond)) or None
+    def run_options(self, kind: str) -> RunOptions:
+        """The run options of a network of ``kind`` in this study (a classical network keeps only
+        the weight noise)."""
+        return self.beyond.for_kind(kind)
 
     @property
     def kinds(self) -> tuple[str, ...]:
@@ -199,7 +230,7 @@ class Study:
             for i in range(0, len(size.seeds), size.chunk_size):
                 chunk = size.seeds[i:i + size.chunk_size]
                 tid = f"{size.label}-s{chunk[0]}" + (f"-{chunk[-1]}" if len(chunk) > 1 else "")
-                opts = self.run_options(size.kind)
+                opts = self.run_options(size.kind).to_record()
                 out.append(Task(tid, size, chunk,
                                 tuple(run_id(spec, train, s, opts) for s in chunk)))
         return out
@@ -220,7 +251,7 @@ class Study:
 
     def with_beyond(self, **settings: Any) -> Study:
         """The same study with beyond-the-paper settings merged in (None values ignored)."""
-        merged = dict(self.beyond)
+        merged = self.beyond.to_record()
         merged.update({k: v for k, v in settings.items() if v is not None})
         return Study(self.name, self.sizes, self.train, self.output, self.chunk_size,
                      self.description, self.source, _beyond("beyond", merged))
@@ -229,7 +260,7 @@ class Study:
         """The study in the TOML schema (one group per size); ``study_from_dict`` inverts it."""
         return {"name": self.name, "description": self.description, "output": str(self.output),
                 "chunk_size": self.chunk_size, "train": self.train.to_dict(),
-                **({"beyond": dict(self.beyond)} if self.beyond else {}),
+                **({"beyond": self.beyond.to_record()} if not self.beyond.plain else {}),
                 "group": [s.to_dict() for s in self.sizes]}
 
     def definition(self) -> dict[str, Any]:
@@ -253,19 +284,16 @@ def _fail(where: str, msg: str) -> ValueError:
     return ValueError(f"{where}: {msg}")
 
 
-def _beyond(where: str, d: Any) -> tuple[tuple[str, Any], ...]:
-    """Validate the ``[beyond]`` table: loss, detector_efficiency (in (0, 1]), shots (int >= 1),
-    train_noise_bits (> 0)."""
-    from hybridcv.models.lossy import BEYOND_KEYS, record_options
-
+def _beyond(where: str, d: Any) -> RunOptions:
+    """Validate the ``[beyond]`` table (:class:`~hybridcv.train.options.RunOptions`): loss,
+    detector_efficiency (in [0, 1]), shots (int >= 1), train_noise_bits (> 0)."""
     if not isinstance(d, Mapping):
         raise _fail(where, f"expected a table, got {d!r}")
-    _check_keys(where, d, BEYOND_KEYS)
+    _check_keys(where, d, RunOptions.keys())
     try:
-        record_options("hybrid", **d)
+        return RunOptions.from_record(d)
     except (TypeError, ValueError) as exc:
         raise _fail(where, str(exc)) from exc
-    return tuple(sorted(d.items()))
 
 
 def _check_keys(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
@@ -316,11 +344,12 @@ def _train(where: str, v: Any) -> TrainConfig:
         if k in kw and _is_int(kw[k]):
             kw[k] = float(kw[k])
     for k, x in kw.items():
-        want_int = k in ("epochs", "batch_size")
-        ok = _is_int(x) if want_int else isinstance(x, float)
+        want = ("an integer" if k in TRAIN_INTS else "a string" if k in TRAIN_STRINGS
+                else "a number")
+        ok = (_is_int(x) if k in TRAIN_INTS else isinstance(x, str) if k in TRAIN_STRINGS
+              else isinstance(x, float))
         if not ok:
-            raise _fail(f"{where}.{k}", f"expected {'an integer' if want_int else 'a number'}, "
-                                        f"got {x!r}")
+            raise _fail(f"{where}.{k}", f"expected {want}, got {x!r}")
     try:
         return TrainConfig(**kw)
     except (TypeError, ValueError) as exc:
@@ -395,6 +424,13 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
             seen[s.key()] = i
             sizes.append(s)
     beyond = _beyond(f"{where}: beyond", d.get("beyond", {}))
+    if train.gradient == "parameter_shift":
+        if any(s.kind != "hybrid" for s in sizes):
+            raise _fail(f"{where}: train.gradient", "'parameter_shift' is for hybrid networks "
+                                                    "only; this study has classical groups")
+        if beyond.physical:
+            raise _fail(f"{where}: train.gradient", "'parameter_shift' needs the ideal circuit: "
+                                                    "no loss, detector_efficiency or shots")
     return Study(name, tuple(sizes), train, Path(output), chunk, description, source, beyond)
 
 
@@ -427,11 +463,56 @@ def resolve_study_path(source: str | Path) -> tuple[str, str, str]:
     raise FileNotFoundError(f"study file {str(source)!r} not found (packaged studies: {names})")
 
 
-def load_study(source: str | Path) -> Study:
-    """Load and validate a study TOML file (a path, or the name of a packaged study)."""
+def read_study_table(source: str | Path) -> tuple[dict[str, Any], str, str]:
+    """``(TOML table, display name, default study name)`` of a study file or packaged study."""
     where, text, stem = resolve_study_path(source)
     try:
-        data = tomllib.loads(text)
+        return tomllib.loads(text), where, stem
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"{where} is not valid TOML: {exc}") from None
+
+
+def load_study(source: str | Path) -> Study:
+    """Load and validate a study TOML file (a path, or the name of a packaged study)."""
+    data, where, stem = read_study_table(source)
     return study_from_dict(data, source=where, default_name=stem)
+
+
+def configure(source: str | Path, *, output: str | Path | None = None,
+              seeds: Iterable[int] | None = None, train: Mapping[str, Any] | None = None,
+              hybrid: Mapping[str, Any] | None = None,
+              beyond: Mapping[str, Any] | None = None) -> Study:
+    """A study file or packaged study with settings replaced, validated as a study file is:
+    ``seeds`` for every group (each size then trains as one ensemble), ``train`` keys,
+    ``hybrid`` keys of the hybrid groups (``cutoffs``, ``a_max``, ...; ``None`` values
+    ignored), ``beyond`` settings merged in (``None`` values ignored) and the ``output``
+    folder."""
+    data, where, stem = read_study_table(source)
+    data = dict(data)
+    groups = [dict(g) for g in data.get("group", [])]
+    if seeds is not None:
+        seeds = [int(s) for s in seeds]
+        for g in groups:
+            g["seeds"], g["chunk_size"] = seeds, max(len(seeds), 1)
+    for g in groups:
+        if g.get("kind") == "hybrid":
+            g.update({k: v for k, v in (hybrid or {}).items() if v is not None})
+    data["group"] = groups
+    data["train"] = {**data.get("train", {}), **dict(train or {})}
+    merged = {**data.get("beyond", {}), **{k: v for k, v in (beyond or {}).items()
+                                          if v is not None}}
+    if merged:
+        data["beyond"] = merged
+    if output is not None:
+        data["output"] = str(output)
+    return study_from_dict(data, source=where, default_name=stem)
+
+
+def single_network_study(spec: Spec, config: TrainConfig, seeds: Iterable[int],
+                         output: str | Path, beyond: RunOptions | None = None,
+                         name: str = "train") -> Study:
+    """A study of one network: ``seeds`` of ``spec`` trained with ``config`` as one ensemble
+    (what ``hybridcv train`` runs)."""
+    size = Size.of_spec(spec, seeds)
+    return Study(name, (size,), config, Path(output), size.chunk_size,
+                 f"{size.label}, {len(size.seeds)} seeds", None, beyond or RunOptions())

@@ -1,12 +1,15 @@
 """What runs on a worker: one task (a size x a chunk of seeds) trained as one vmapped ensemble.
+This is the one training driver of hybridcv: every front end (``train``, ``compare``,
+``cutoff-study``, a study) builds tasks, and every executor runs them here.
 
-:func:`run_task` is the single entry point of every executor (in-process, Dask workers, SLURM jobs,
-shards). It takes a plain, picklable payload (:func:`task_payload`), trains only the seeds whose
-record is missing, and writes each record itself, atomically, into ``<study>/runs/`` -- so a
-study killed at any moment resumes with nothing lost and nothing duplicated. A task that raises
-leaves ``<study>/errors/<task_id>.json`` (the error and its traceback) and re-raises; a later
-success removes it. While it trains, a task may keep ``<study>/progress/<task_id>.json`` up to date
-(the epoch reached), which is how the client of a Dask cluster draws its progress bar.
+:func:`run_task` takes a plain, picklable payload (:func:`task_payload`), trains only the seeds
+whose record is missing (:func:`train_task`: the run options become the network's forward
+function and, for noise-aware training, the weight-noise hook), and writes each record itself,
+atomically, into ``<study>/runs/`` -- so a study killed at any moment resumes with nothing lost
+and nothing duplicated. A task that raises leaves ``<study>/errors/<task_id>.json`` (the error
+and its traceback) and re-raises; a later success removes it. While it trains, a task may keep
+``<study>/progress/<task_id>.json`` up to date (the epoch reached), which is how the client of a
+Dask cluster draws its progress bar.
 """
 
 from __future__ import annotations
@@ -17,11 +20,12 @@ import platform
 import socket
 import time
 import traceback
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
-from hybridcv.sweep.store import RUNS_DIR, has_record, write_json_atomic, write_record
+from hybridcv.io import cache_dir, read_json, write_json_atomic
+from hybridcv.records import RUNS_DIR, has_record, write_record
 from hybridcv.sweep.study import Study, Task
 
 ERRORS_DIR = "errors"
@@ -42,7 +46,7 @@ def task_payload(task: Task, study: Study, study_dir: str | os.PathLike,
         "train_config": study.train.to_dict(),
         "seeds": list(task.seeds),
         "run_ids": list(task.run_ids),
-        "beyond": dict(study.beyond),
+        "options": study.run_options(task.size.kind).to_record(),
         "compile_cache": None if compile_cache is None else str(compile_cache),
         "progress_files": bool(progress_files),
     }
@@ -73,9 +77,16 @@ def write_error(study_dir: str | os.PathLike, payload: dict[str, Any], exc: Base
         "where": where, "host": socket.gethostname(), "pid": os.getpid(),
         "time": time.strftime("%Y-%m-%dT%H:%M:%S%z"),
     }
-    path = error_path(study_dir, payload["task_id"])
-    write_json_atomic(path, info)
-    return path
+    return write_json_atomic(error_path(study_dir, payload["task_id"]), info)
+
+
+def note_failure(study_dir: Path, task: Task, payload: dict, exc: BaseException) -> None:
+    """Write the error file of a task that failed without writing one (a lost worker)."""
+    if not error_path(study_dir, task.task_id).exists():
+        try:
+            write_error(study_dir, payload, exc, where="client")
+        except OSError:
+            pass
 
 
 def clear_file(path: Path) -> None:
@@ -103,8 +114,6 @@ def enable_compile_cache(path: str | os.PathLike) -> None:
 def default_compile_cache() -> Path:
     """``<hybridcv cache>/jax/<host>-<machine>``: XLA:CPU code is host-specific, so it is not
     shared between the nodes of a cluster."""
-    from hybridcv.models.amax import cache_dir
-
     return cache_dir() / "jax" / f"{socket.gethostname()}-{platform.machine()}"
 
 
@@ -135,13 +144,31 @@ class _ProgressFile:
 
 def read_progress(study_dir: str | os.PathLike, task_id: str) -> float:
     """Runs' worth of work a running task has done (``runs * epoch / epochs``); 0 if unknown."""
-    import json
-
     try:
-        d = json.loads(progress_path(study_dir, task_id).read_text())
+        d = read_json(progress_path(study_dir, task_id))
         return float(d["runs"]) * float(d["epoch"]) / max(float(d["epochs"]), 1.0)
     except (OSError, ValueError, KeyError, TypeError):
         return 0.0
+
+
+def train_task(spec: Any, config: Any, seeds: Sequence[int], options: Any,
+               progress: Callable | None = None, data: Any = None) -> list[dict]:
+    """Records of ``seeds`` of ``spec`` trained with ``config`` under ``options``
+    (:class:`~hybridcv.train.options.RunOptions`): the hybrid's a_max resolved (the spec's, else
+    the cached search), the options' forward function with ``config.gradient``, and for
+    noise-aware training the weight-noise hook :func:`hybridcv.noise.training_noise`; a
+    complex128 network trains with 64-bit JAX on for the duration."""
+    from hybridcv.fock.conventions import x64_for
+    from hybridcv.models.amax import resolve_a_max
+    from hybridcv.noise.training import training_noise
+    from hybridcv.train import run
+
+    with x64_for(getattr(spec, "dtype", "complex64")):
+        a_max = resolve_a_max(spec) if spec.kind == "hybrid" else None
+        bits = options.train_noise_bits
+        return run.train_records(spec, config, list(seeds), data=data, a_max=a_max,
+                                 progress=progress, options=options,
+                                 param_noise=None if bits is None else training_noise(bits))
 
 
 def run_task(payload: dict[str, Any],
@@ -168,10 +195,11 @@ def run_task(payload: dict[str, Any],
             enable_compile_cache(payload["compile_cache"])
         from hybridcv.models.spec import spec_from_dict
         from hybridcv.train.loop import TrainConfig
-        from hybridcv.train.run import train_records
+        from hybridcv.train.options import RunOptions
 
         spec = spec_from_dict(payload["spec"])
         config = TrainConfig(**payload["train_config"])
+        options = RunOptions.from_record(payload.get("options")).for_kind(spec.kind)
         n = len(todo)
         if payload.get("progress_files"):
             reporter = _ProgressFile(study_dir, task_id, config.epochs, n)
@@ -182,19 +210,8 @@ def run_task(payload: dict[str, Any],
             if reporter is not None:
                 reporter(epoch)
 
-        kwargs: dict[str, Any] = {}
-        if payload.get("beyond"):
-            from hybridcv.models.amax import resolve_a_max
-            from hybridcv.models.lossy import trainer_kwargs
-
-            a_max = resolve_a_max(spec) if spec.kind == "hybrid" else None
-            beyond = dict(payload["beyond"])
-            if spec.kind != "hybrid":  # loss and shots act on hybrid networks only
-                beyond = {k: v for k, v in beyond.items() if k == "train_noise_bits"}
-            hooks, opts = trainer_kwargs(spec, a_max, **beyond)
-            kwargs = {**hooks, "a_max": a_max, "options": opts or None}
-        records = train_records(spec, config, [s for s, _ in todo], data=_paper_data(),
-                                progress=on_epoch, **kwargs)
+        records = train_task(spec, config, [s for s, _ in todo], options, on_epoch,
+                             data=_paper_data())
         (Path(study_dir) / RUNS_DIR).mkdir(parents=True, exist_ok=True)
         for rec, (seed, rid) in zip(records, todo, strict=True):
             if rec["run_id"] != rid:
