@@ -1,21 +1,21 @@
-"""The cutoff study (paper-spec §6, issue 6): network A at Fock cutoffs 3..11 x N seeds.
+"""The cutoff study (docs/method.md §6) from its records: network A at Fock cutoffs 3..11 x N
+seeds.
 
-For every cutoff ``D`` the 2-mode, 1-layer hybrid network (120 parameters) is trained over the
-seeds as one ensemble, with its own a_max from the trace-threshold search (§5). Per run the study
-records the maximum validation accuracy over epochs, the minimum state trace seen during training
-(truncation diagnostic), a_max, and the largest trained CV-layer squeezing ``r_max = max |r|`` in
-decibels, ``10 log10(e^{2 r_max}) = 20 r_max / ln 10 ~ 8.69 r_max`` dB (the authors'
+The packaged study ``cutoff-study`` trains, for every cutoff ``D``, the 2-mode, 1-layer hybrid
+network (120 parameters) over the seeds as one ensemble, with its own a_max from the
+trace-threshold search (§5); its runs are ordinary records. Here, per run: the maximum validation
+accuracy over epochs, the minimum state trace seen during training (truncation diagnostic),
+a_max, and the largest trained CV-layer squeezing ``r_max = max |r|`` in decibels,
+``10 log10(e^{2 r_max}) = 20 r_max / ln 10 ~ 8.69 r_max`` dB (the authors'
 ``get_squeezing_in_dB.py``). The encoding squeezing is bounded by a_max and reported through it.
-
-Training goes through :func:`hybridcv.train.run.train_records`, so every run is an ordinary
-record; :func:`study_rows` and :func:`summarize` turn records into table rows (no I/O here except
-the figure, which imports matplotlib lazily).
+:func:`study_rows` and :func:`summarize` turn records into table rows (no I/O here except the
+files the writers are asked for; matplotlib is imported lazily).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -33,39 +33,6 @@ def squeezing_db(r: float) -> float:
 def max_squeezing(record: dict[str, Any]) -> float:
     """``max |r|`` over the trained CV-layer squeezing amplitudes of a hybrid record."""
     return float(np.max(np.abs(np.asarray(record["params"]["cv"]["r"], np.float64))))
-
-
-def run_cutoff_study(cutoffs: Sequence[int] = DEFAULT_CUTOFFS, seeds: Sequence[int] = (0, 1, 2),
-                     config: Any = None, modes: int = 2, layers: int = 1,
-                     progress: Callable[[int, int, Any], None] | None = None,
-                     on_records: Callable[[int, list[dict]], None] | None = None,
-                     data: Any = None) -> list[dict]:
-    """Train ``modes``-mode, ``layers``-layer hybrids at each cutoff over ``seeds``; returns all
-    records. ``progress(cutoff, epoch, metrics)`` after every epoch; ``on_records(cutoff,
-    records)`` after each cutoff (for writing them)."""
-    from hybridcv.models.amax import resolve_a_max
-    from hybridcv.models.spec import HybridSpec
-    from hybridcv.train.loop import TrainConfig
-    from hybridcv.train.run import paper_data, train_records
-
-    cutoffs = [int(c) for c in cutoffs]
-    bad = [c for c in cutoffs if c < 2]
-    if bad or not cutoffs:
-        raise ValueError(f"cutoffs must be ints >= 2, got {list(cutoffs)}")
-    if not seeds:
-        raise ValueError("need at least one seed")
-    config = config or TrainConfig()
-    data = data or paper_data()
-    out = []
-    for c in cutoffs:
-        spec = HybridSpec(modes, layers, c)
-        a_max = resolve_a_max(spec)
-        cb = None if progress is None else (lambda ep, m, c=c: progress(c, ep, m))
-        recs = train_records(spec, config, list(seeds), data=data, a_max=a_max, progress=cb)
-        if on_records is not None:
-            on_records(c, recs)
-        out += recs
-    return out
 
 
 def study_rows(records: Sequence[dict]) -> list[dict]:

@@ -26,6 +26,7 @@ __all__ = [
     "STATS_COLUMNS",
     "classify",
     "compare_matched",
+    "outcome_summary",
     "overall_stats",
     "size_stats",
     "stats_markdown",
@@ -44,7 +45,10 @@ def classify(acc: Any, well: float = WELL_TRAINED_THRESHOLD,
     return np.where(a > well, "well", np.where(a > failed, "poor", "failed"))
 
 
-def _summary(acc: np.ndarray, well: float, failed: float) -> dict[str, Any]:
+def outcome_summary(acc: np.ndarray, well: float = WELL_TRAINED_THRESHOLD,
+                    failed: float = FAILED_THRESHOLD) -> dict[str, Any]:
+    """Runs, the counts and shares of well / poorly trained / failed networks, and the mean and
+    sample SD (``ddof=1``) of the well-trained accuracies (NaN where undefined)."""
     cls = classify(acc, well, failed)
     n = len(acc)
     good = acc[cls == "well"]
@@ -86,7 +90,7 @@ def size_stats(table: Any, metric: str = "max_val_acc", by: Sequence[str] = ("ki
             pairs = sorted({(int(m), int(l)) for m, l in zip(g["modes"], g["layers"],
                                                              strict=True)})
             row["sizes"] = " ".join(_size_label(m, l) for m, l in pairs)
-        row.update(_summary(g[metric].to_numpy(dtype=float), well, failed))
+        row.update(outcome_summary(g[metric].to_numpy(dtype=float), well, failed))
         rows.append(row)
     cols = [c for c in STATS_COLUMNS if c not in ("kind", "n_params")]
     out = pd.DataFrame(rows, columns=[*by, *[c for c in cols if c not in by]])
@@ -108,7 +112,7 @@ def overall_stats(table: Any, metric: str = "max_val_acc",
     for kind in ("hybrid", "classical"):
         g = df[df["kind"] == kind]
         if len(g):
-            rows.append({"kind": kind, **_summary(g[metric].to_numpy(dtype=float), well,
+            rows.append({"kind": kind, **outcome_summary(g[metric].to_numpy(dtype=float), well,
                                                   failed)})
     return pd.DataFrame(rows)
 
@@ -129,8 +133,8 @@ def compare_matched(table: Any, metric: str = "max_val_acc",
         h, c = g[g["kind"] == "hybrid"], g[g["kind"] == "classical"]
         if not len(h) or not len(c):
             continue
-        hs = _summary(h[metric].to_numpy(float), well, FAILED_THRESHOLD)
-        cs = _summary(c[metric].to_numpy(float), well, FAILED_THRESHOLD)
+        hs = outcome_summary(h[metric].to_numpy(float), well, FAILED_THRESHOLD)
+        cs = outcome_summary(c[metric].to_numpy(float), well, FAILED_THRESHOLD)
         rows.append({"modes": int(m), "layers": int(l),
                      "hybrid_params": int(h["n_params"].iloc[0]),
                      "classical_params": int(c["n_params"].iloc[0]),

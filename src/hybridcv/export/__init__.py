@@ -1,4 +1,10 @@
-"""Trained circuits out to other tools: Strawberry Fields Blackbird and PennyLane, and back."""
+"""Trained circuits out to other tools and back: a record's hybrid network as a Strawberry Fields
+Blackbird program or PennyLane ``CVNeuralNetLayers`` arrays, with its classical layers and a
+manifest, and an export folder rebuilt into a network.
+
+Modules: ``blackbird`` (writing and parsing Blackbird), ``pennylane`` (the weight arrays),
+``bundle`` (export folders: write, select the record, load back).
+"""
 
 from hybridcv.export.blackbird import (
     BlackbirdProgram,

@@ -35,13 +35,8 @@ from typing import Any
 import numpy as np
 
 from hybridcv.fock.circuit import PRIMITIVE_ARITY, Op, cv_layer_ops, hybrid_encoding_ops
-from hybridcv.models.hybrid import CV_NAMES
 from hybridcv.models.spec import HybridSpec
-
-#: encoding gate parameters per mode, named as in the reference ``HybridEncoding`` block, in the
-#: order :func:`hybridcv.models.hybrid.encode` returns them (r_S, phi_S, a_D, phi_D, kappa)
-ENC_KEYS = ("r", "phi_r", "a", "phi_a", "kappa")
-HBAR = 2.0
+from hybridcv.models.vocab import CV_NAMES, ENC_KEYS, cv_shapes
 
 
 @dataclass(frozen=True)
@@ -271,8 +266,6 @@ def cv_from_ops(spec: HybridSpec, ops: Sequence[Mapping[str, Any]], dtype=np.flo
                 ) -> tuple[dict[str, np.ndarray], np.ndarray | None]:
     """Invert :func:`network_ops`: the CV weights ``{name: (L, ·)}`` and the encoding ``(M, 5)``
     (None if it is free) from an op list, checking every gate and mode against the template."""
-    from hybridcv.models.hybrid import cv_shapes
-
     shapes = cv_shapes(spec.modes, spec.layers)
     slots = {n: np.empty(s, dtype=object) for n, s in shapes.items()}
     for n, arr in slots.items():

@@ -21,7 +21,6 @@ predictions exactly (the Blackbird numbers are ``repr(float)``, exact for float3
 from __future__ import annotations
 
 import functools
-import json
 import os
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -33,10 +32,16 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv import __version__
-from hybridcv.export.blackbird import ENC_KEYS, cv_from_ops, parse_blackbird, to_blackbird
+from hybridcv.export.blackbird import cv_from_ops, parse_blackbird, to_blackbird
 from hybridcv.export.pennylane import PENNYLANE_ORDER, pennylane_arrays, pennylane_shapes
-from hybridcv.models.hybrid import CV_NAMES, encoding_scale
+from hybridcv.io import ensure_writable_dir, read_json, write_json_atomic
+from hybridcv.models.hybrid import encode, encoding_scale
+from hybridcv.models.network import forward
 from hybridcv.models.spec import HybridSpec, spec_from_dict
+from hybridcv.models.vocab import CV_NAMES, ENC_KEYS
+from hybridcv.records import real_dtype_of, records_or_file
+from hybridcv.records import record_network as network_of_record
+from hybridcv.train.options import RunOptions
 
 EXPORT_VERSION = 1
 FORMATS = ("blackbird", "pennylane")
@@ -54,14 +59,9 @@ def select_record(source: str | os.PathLike, seed: int | None = None,
 
     With several records, ``seed`` or ``run_id`` must pick exactly one (``ValueError`` listing
     the choices otherwise)."""
-    from hybridcv.sweep.store import load_records
-
     path = Path(source)
-    if path.is_file():
-        with open(path) as f:
-            records = [json.load(f)]
-    else:
-        records = load_records(path)
+    everything = records_or_file(path)
+    records = everything
     if run_id is not None:
         records = [r for r in records if r.get("run_id") == run_id]
     if seed is not None:
@@ -69,7 +69,7 @@ def select_record(source: str | os.PathLike, seed: int | None = None,
     if len(records) != 1:
         what = "no record" if not records else f"{len(records)} records"
         choices = ", ".join(f"{r.get('run_id')} (seed {r.get('seed')})"
-                            for r in load_records(path)[:20]) if path.is_dir() else str(path)
+                            for r in everything[:20]) if path.is_dir() else str(path)
         raise ValueError(f"{what} in {str(path)!r} match seed={seed} run_id={run_id}; choose "
                          f"one with --seed or --run-id: {choices}")
     rec = records[0]
@@ -79,24 +79,19 @@ def select_record(source: str | os.PathLike, seed: int | None = None,
     return rec
 
 
-def real_dtype(spec: HybridSpec) -> np.dtype:
-    return np.dtype(np.float64 if spec.dtype == "complex128" else np.float32)
+real_dtype = real_dtype_of
 
 
 def record_network(record: Mapping[str, Any], which: str = "params"
                    ) -> tuple[HybridSpec, dict, float]:
-    """``(spec, params, a_max)`` of a record; params as numpy arrays of the spec's real dtype."""
-    from hybridcv.train.run import tree_from_lists
-
-    spec = spec_from_dict(record["spec"])
+    """``(spec, params, a_max)`` of a hybrid record (:func:`hybridcv.records.record_network`);
+    ``ValueError`` for a classical record or one without an a_max."""
+    spec, params, a_max = network_of_record(record, which)
     if not isinstance(spec, HybridSpec):
         raise ValueError("only hybrid networks can be exported")
-    if which not in record:
-        raise ValueError(f"record {record.get('run_id', '?')} has no {which!r}")
-    a_max = record.get("a_max") if record.get("a_max") is not None else spec.a_max
     if a_max is None:
         raise ValueError(f"record {record.get('run_id', '?')} has no a_max")
-    return spec, tree_from_lists(record[which], real_dtype(spec)), float(a_max)
+    return spec, params, a_max
 
 
 @functools.partial(jax.jit, static_argnums=(0, 3))
@@ -104,9 +99,6 @@ def _forward_jit(spec: HybridSpec, params: Any, x: jax.Array, a_max: float):
     """``(probs, xq, encoding)``: one compiled program per (spec, a_max, batch shape), shared
     by the exporter and :meth:`ExportedNetwork.forward`, so stored sample outputs are
     reproduced bit for bit."""
-    from hybridcv.models.hybrid import encode
-    from hybridcv.models.network import forward
-
     out = forward(spec, params, x, a_max)
     return out.probs, out.xq, encode(spec, params, x, a_max)
 
@@ -165,8 +157,6 @@ def export_network(spec: HybridSpec, params: Mapping[str, Any], a_max: float, fm
     ``sample``: ``{"x": (n_in,) features, "index": i, "split": "val", "label": y}`` fills in
     the encoding for that input; ``meta`` (run id, seed, ...) goes into the manifest.
     """
-    from hybridcv.sweep.store import ensure_writable_dir, write_json_atomic
-
     if fmt not in FORMATS:
         raise ValueError(f"format {fmt!r} not in {list(FORMATS)}")
     out = ensure_writable_dir(out)
@@ -251,6 +241,9 @@ def export_record(record: Mapping[str, Any], fmt: str, out: str | os.PathLike, *
                              f"0..{len(xs) - 1}")
         smp = {"x": xs[sample], "index": int(sample), "split": split, "label": int(ys[sample])}
     meta = {"run_id": record.get("run_id"), "seed": record.get("seed"), "params": which}
+    options = RunOptions.from_record(record.get("options")).to_record()
+    if options:  # the exported circuit is the ideal one; the run's options are recorded beside it
+        meta["run_options"] = options
     return export_network(spec, params, a_max, fmt, out, sample=smp, measure=measure, meta=meta)
 
 
@@ -273,8 +266,6 @@ class ExportedNetwork:
 
     def forward(self, x):
         """:func:`hybridcv.models.network.forward` of the network (``Forward``)."""
-        from hybridcv.models.network import forward
-
         return forward(self.spec, self.params, x, self.a_max)
 
 
@@ -285,7 +276,7 @@ def load_exported(path: str | os.PathLike) -> ExportedNetwork:
     mpath = path / MANIFEST
     if not mpath.exists():
         raise FileNotFoundError(f"{str(path)!r} is not a hybridcv export (no {MANIFEST})")
-    manifest = json.loads(mpath.read_text())
+    manifest = read_json(mpath)
     fmt = manifest.get("format")
     if fmt not in FORMATS or manifest.get("export_version") != EXPORT_VERSION:
         raise ValueError(f"{str(mpath)!r}: format {fmt!r} / export_version "

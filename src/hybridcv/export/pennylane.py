@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from hybridcv.models.hybrid import CV_NAMES
+from hybridcv.models.vocab import CV_NAMES
 
 #: the positional argument order of ``qml.CVNeuralNetLayers``
 PENNYLANE_ORDER = CV_NAMES
