@@ -1,9 +1,12 @@
-"""Shared CLI pieces: network options, progress bars, and the x64 switch (edges only)."""
+"""Shared CLI pieces: the network, training, run-option and executor flags, and running a
+command's study (every training command is a study: resumable, distributable, with every run
+option)."""
 
 from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 from typing import Any
 
 
@@ -26,7 +29,9 @@ def add_network_args(p: argparse.ArgumentParser, kind: bool = True) -> None:
     p.add_argument("--dtype", default="complex64", choices=["complex64", "complex128"])
 
 
-def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 10) -> None:
+def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 10,
+                   gradient: bool = True) -> None:
+    """``--seeds --first-seed --epochs --lr --batch-size --l1 --gradient``."""
     p.add_argument("--seeds", type=int, default=seeds, help=f"number of seeds (default {seeds})")
     p.add_argument("--first-seed", type=int, default=0, help="seeds are first..first+N-1")
     p.add_argument("--epochs", type=int, default=epochs, help=f"epochs (default {epochs})")
@@ -34,9 +39,11 @@ def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 1
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--l1", type=float, default=0.01,
                    help="L1 coefficient on CV-layer r and a (default 0.01)")
-    p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
-                   help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
-                        "hardware-compatible shift rules; much slower in simulation)")
+    if gradient:
+        p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
+                       help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
+                            "hardware-compatible shift rules; much slower in simulation; a "
+                            "classical network has no quantum layer and trains by backprop)")
 
 
 def spec_from_args(args: argparse.Namespace, kind: str | None = None):
@@ -53,11 +60,17 @@ def spec_from_args(args: argparse.Namespace, kind: str | None = None):
     raise ValueError(f"unknown kind {kind!r}; allowed: hybrid, classical")
 
 
+def train_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``TrainConfig`` settings of :func:`add_train_args` (a study's ``[train]`` table)."""
+    return {"epochs": args.epochs, "batch_size": args.batch_size,
+            "learning_rate": float(args.lr), "l1": float(args.l1),
+            "gradient": getattr(args, "gradient", "autodiff")}
+
+
 def config_from_args(args: argparse.Namespace):
     from hybridcv.train.loop import TrainConfig
 
-    return TrainConfig(epochs=args.epochs, batch_size=args.batch_size, learning_rate=args.lr,
-                       l1=args.l1, gradient=getattr(args, "gradient", "autodiff"))
+    return TrainConfig(**train_settings(args))
 
 
 def seeds_from_args(args: argparse.Namespace) -> list[int]:
@@ -68,35 +81,9 @@ def seeds_from_args(args: argparse.Namespace) -> list[int]:
     return list(range(args.first_seed, args.first_seed + args.seeds))
 
 
-def enable_x64_if(dtype: str) -> None:
-    """complex128 needs 64-bit JAX; the CLI (an edge) may switch it on, the library never does."""
-    if dtype == "complex128":
-        import jax
-
-        jax.config.update("jax_enable_x64", True)
-
-
-class EpochBar:
-    """A tqdm progress bar over epochs showing mean loss and accuracy over the ensemble."""
-
-    def __init__(self, total: int, desc: str, disable: bool = False):
-        from tqdm import tqdm
-
-        self.bar = tqdm(total=total, desc=desc, unit="epoch", file=sys.stderr, disable=disable,
-                        dynamic_ncols=True)
-
-    def __call__(self, epoch: int, m: Any) -> None:
-        self.bar.update(1)
-        self.bar.set_postfix(loss=f"{float(m.train_loss.mean()):.3f}",
-                             acc=f"{float(m.train_acc.mean()):.3f}",
-                             val=f"{float(m.val_acc.mean()):.3f}")
-
-    def close(self) -> None:
-        self.bar.close()
-
-
+# ---- run options -----------------------------------------------------------------------------
 def add_beyond_args(p: argparse.ArgumentParser) -> None:
-    """``--loss --detector-efficiency --shots --train-noise-bits`` (beyond the paper, issue 6)."""
+    """``--loss --detector-efficiency --shots --train-noise-bits`` (beyond the paper)."""
     g = p.add_argument_group("beyond the paper: loss, shot noise, noise-aware training")
     g.add_argument("--loss", type=float, default=None, metavar="ETA",
                    help="photon-loss transmissivity in [0, 1] after each CV layer (hybrid only; "
@@ -112,39 +99,125 @@ def add_beyond_args(p: argparse.ArgumentParser) -> None:
                         "(paper Eq. 2 ranges) on every step")
 
 
-def beyond_from_args(args: argparse.Namespace, spec, a_max: float | None = None
-                     ) -> tuple[dict, float | None]:
-    """``(kwargs for train_records, resolved a_max)`` from :func:`add_beyond_args` flags: the
-    ``forward_fn``/``param_noise`` hooks, ``options`` (non-default settings only, so they enter
-    the record and its run id) and ``a_max`` (resolved for hybrid specs when a hook needs it).
-    Empty when no flag is set. Loss/shot flags are ignored for classical specs (no photons)."""
-    from hybridcv.models.lossy import trainer_kwargs
-    from hybridcv.models.spec import HybridSpec
+def beyond_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The :func:`add_beyond_args` flags as run-option settings (``None``: not given)."""
+    return {k: getattr(args, k, None)
+            for k in ("loss", "detector_efficiency", "shots", "train_noise_bits")}
 
-    loss = getattr(args, "loss", None)
-    det = getattr(args, "detector_efficiency", None)
-    shots = getattr(args, "shots", None)
-    bits = getattr(args, "train_noise_bits", None)
-    for flag, v in (("--loss", loss), ("--detector-efficiency", det)):
-        if v is not None and not 0.0 <= v <= 1.0:  # also rejects NaN
-            raise ValueError(f"{flag} must be a transmissivity in [0, 1], got {v}")
-    if shots is not None and shots < 1:
-        raise ValueError(f"--shots must be >= 1, got {shots}")
-    if bits is not None and not bits > 0:
-        raise ValueError(f"--train-noise-bits must be > 0 (effective bits), got {bits}")
-    hybrid = isinstance(spec, HybridSpec)
-    if not hybrid:
-        loss = det = shots = None
-    if loss is None and det is None and shots is None and bits is None:
-        return {}, a_max
-    if hybrid and a_max is None:
-        from hybridcv.models.amax import resolve_a_max
 
-        a_max = resolve_a_max(spec)
-    kw, options = trainer_kwargs(spec, a_max, 1.0 if loss is None else loss,
-                                 1.0 if det is None else det, shots, bits)
-    if options:
-        kw["options"] = options
-    if hybrid:
-        kw["a_max"] = a_max
-    return kw, a_max
+def options_from_args(args: argparse.Namespace):
+    """:class:`~hybridcv.train.options.RunOptions` of the :func:`add_beyond_args` flags; a bad
+    value is a ``ValueError``/``TypeError`` naming the flag."""
+    from hybridcv.train.options import RunOptions
+
+    try:
+        return RunOptions.from_settings(**beyond_settings(args))
+    except (TypeError, ValueError) as exc:
+        text = str(exc)
+        for key in RunOptions.keys():
+            if text.startswith(key + " "):
+                text = "--" + key.replace("_", "-") + text[len(key):]
+        raise type(exc)(text) from None
+
+
+# ---- running a study -------------------------------------------------------------------------
+def add_executor_args(p: argparse.ArgumentParser) -> None:
+    """Where a command's study runs: in this process (default), on Dask, on SLURM or as one
+    shard of a job array, and whether JAX's persistent compilation cache is used."""
+    g = p.add_argument_group("executors (every command's training is a resumable study)")
+    g.add_argument("--workers", "-w", type=int, metavar="N",
+                   help="Dask LocalCluster of N worker processes (with --slurm: N jobs)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="join a running Dask scheduler (tcp://host:port)")
+    g.add_argument("--scheduler-file", metavar="FILE",
+                   help="join the Dask scheduler described by FILE")
+    g.add_argument("--shard", metavar="i/N",
+                   help="run only the i-th (0-based) of N deterministic slices of the tasks")
+    g.add_argument("--no-compile-cache", action="store_true",
+                   help="do not use JAX's persistent compilation cache "
+                        "(default: under $HYBRIDCV_CACHE_DIR or ~/.cache/hybridcv)")
+    s = p.add_argument_group("SLURM (dask-jobqueue)")
+    s.add_argument("--slurm", action="store_true", help="run the workers as SLURM jobs")
+    s.add_argument("--queue", metavar="PARTITION", help="SLURM partition")
+    s.add_argument("--account", metavar="ACCOUNT", help="SLURM account")
+    s.add_argument("--walltime", default="04:00:00", metavar="HH:MM:SS",
+                   help="per job (default 04:00:00)")
+    s.add_argument("--memory", default="8GB", metavar="MEM", help="per job (default 8GB)")
+    s.add_argument("--cores", type=int, default=1, metavar="N",
+                   help="CPUs per job (default 1; each job runs one task at a time)")
+    s.add_argument("--gpus", type=int, default=0, metavar="N", help="GPUs per job (--gres)")
+    s.add_argument("--job-prologue", action="append", default=[], metavar="CMD",
+                   help="shell line run before the worker, e.g. 'module load cuda' (repeatable)")
+    s.add_argument("--job-extra", action="append", default=[], metavar="OPT",
+                   help="extra #SBATCH option, e.g. --constraint=v100 (repeatable)")
+
+
+def executor_of(args: argparse.Namespace) -> str:
+    """``local``, ``dask`` or ``slurm`` from the executor flags."""
+    if args.slurm:
+        if args.scheduler or args.scheduler_file:
+            raise ValueError("--slurm starts its own scheduler; drop --scheduler/--scheduler-file")
+        return "slurm"
+    if args.workers is not None or args.scheduler or args.scheduler_file:
+        return "dask"
+    return "local"
+
+
+def slurm_of(args: argparse.Namespace):
+    """The :class:`~hybridcv.sweep.dask_executor.SlurmOptions` of the SLURM flags (checked)."""
+    from hybridcv.sweep.dask_executor import SlurmOptions
+
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    for name, low in (("cores", 1), ("gpus", 0)):
+        v = getattr(args, name)
+        if v < low:
+            raise ValueError(f"--{name} must be >= {low}, got {v}")
+    return SlurmOptions(queue=args.queue, account=args.account, walltime=args.walltime,
+                        memory=args.memory, cores=args.cores, gpus=args.gpus,
+                        prologue=tuple(args.job_prologue), extra=tuple(args.job_extra))
+
+
+def run_study_args(study: Any, args: argparse.Namespace, progress: bool | None,
+                   force: bool = False) -> Any:
+    """Run (or resume) ``study`` into its output folder with the executor flags; the plan and
+    the outcome go to stderr. Returns the :class:`~hybridcv.sweep.progress.SweepResult`."""
+    from hybridcv.sweep.executors import parse_shard, run_study
+    from hybridcv.sweep.worker import default_compile_cache
+
+    executor = executor_of(args)
+    slurm = slurm_of(args)
+    shard = parse_shard(args.shard) if args.shard else None
+    compile_cache = None if args.no_compile_cache else default_compile_cache()
+
+    def on_plan(tasks: list, n_missing: int) -> None:
+        print(f"hybridcv: study {study.name!r} -> {study.output}: {n_missing} runs to train "
+              f"in {len(tasks)} tasks ({executor} executor)", file=sys.stderr)
+
+    result = run_study(study, study.output, executor=executor, workers=args.workers,
+                       scheduler=args.scheduler, scheduler_file=args.scheduler_file,
+                       slurm=slurm, shard=shard, progress=progress,
+                       compile_cache=compile_cache, force=force, on_plan=on_plan)
+    print(f"hybridcv: {result.trained} runs trained, {result.already_done} already done, "
+          f"{len(result.failed)} tasks failed, {result.wall_time_s:.1f} s", file=sys.stderr)
+    for tid, msg in result.failed:
+        print(f"  failed: {tid}: {msg}", file=sys.stderr)
+    if result.failed:
+        print(f"hybridcv: see 'hybridcv sweep status {study.output}'; run again to retry",
+              file=sys.stderr)
+    return result
+
+
+def study_records(study: Any) -> list[dict] | None:
+    """The records of ``study``'s runs, in study order (sizes as listed, seeds in order), or
+    ``None`` (with a note on stderr) while some are missing, as after one shard of several."""
+    from hybridcv.records import has_record, read_record, record_path
+
+    out = Path(study.output)
+    runs = study.runs()
+    have = [r for r in runs if has_record(out, r.run_id)]
+    if len(have) < len(runs):
+        print(f"hybridcv: {len(have)} of {len(runs)} runs are in {out}; the summary waits for "
+              "the rest (run the other shards, or the command again)", file=sys.stderr)
+        return None
+    return [read_record(record_path(out, r.run_id)) for r in runs]

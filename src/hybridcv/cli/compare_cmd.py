@@ -2,30 +2,44 @@
 
 Network A: hybrid, M = 2, L = 1, cutoff 11 (120 parameters). Network B: the parameter-matched
 classical net 8 -> 10 -> 2 -> 4 (124 parameters). Both are trained over N seeds (default 10) for
-200 epochs; the table gives each network's maximum validation accuracy (mean ± sd over all
-seeds, and over the well-trained ones), the share above the 0.72 SVM threshold and the share
-failed (<= 0.30), beside the recomputed linear-SVM baseline.
+200 epochs — the packaged study ``compare`` (``hybridcv/configs/compare.toml``) with the
+command's settings, run by the study engine (resumable, ``--workers``/``--slurm``); the table
+(:mod:`hybridcv.analysis.compare`) gives each network's maximum validation accuracy (mean ± sd
+over all seeds, and over the well-trained ones), the share above the 0.72 SVM threshold and the
+share failed (<= 0.30), beside the recomputed linear-SVM baseline.
 """
 
 from __future__ import annotations
 
 import argparse
 
-from hybridcv.cli.common import add_beyond_args, beyond_from_args, enable_x64_if
+from hybridcv.cli.common import (
+    add_beyond_args,
+    add_executor_args,
+    add_train_args,
+    options_from_args,
+    run_study_args,
+    seeds_from_args,
+    study_records,
+    train_settings,
+)
 
 HELP = """\
 Train network A (hybrid, 2 modes, 1 CV layer, cutoff 11, 120 parameters) and network B
 (classical 8-10-2-4, 124 parameters) over --seeds seeds each, print the comparison table and
 write records, table (compare.md, compare.json) and figures (accuracy curves, output
-activations) into --out. About 2 minutes on a 2-core laptop CPU.
+activations) into --out. About 2 minutes on a 2-core laptop CPU. --out is a study folder:
+running the command again skips the runs already there.
 
 examples:
   hybridcv compare                           # 10 seeds x 200 epochs each, into ./hybridcv-compare
   hybridcv compare --seeds 3 --epochs 50 --out /tmp/quick
   hybridcv compare --loss 0.8 --shots 100 --train-noise-bits 6 --out /tmp/lossy
+  hybridcv compare --workers 2                # the two networks on a Dask LocalCluster
 
 --loss, --detector-efficiency and --shots act on network A only (B has no photons);
---train-noise-bits trains both networks noise-aware.
+--train-noise-bits trains both networks noise-aware; --gradient parameter_shift trains A's
+quantum layer with shift rules (B has none).
 """
 
 
@@ -33,91 +47,40 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("compare", help="network A (hybrid) vs B (classical): main job",
                               description=HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--seeds", type=int, default=10)
-    p.add_argument("--first-seed", type=int, default=0)
-    p.add_argument("--epochs", type=int, default=200)
+    add_train_args(p)
     p.add_argument("--cutoff", type=int, default=11, help="network A's cutoff (default 11)")
     p.add_argument("--a-max", type=float, default=None,
                    help="network A's a_max (default: trace-threshold search)")
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--batch-size", type=int, default=32)
-    p.add_argument("--l1", type=float, default=0.01)
     add_beyond_args(p)
     p.add_argument("--out", default="hybridcv-compare", help="output folder")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--quiet", action="store_true")
+    add_executor_args(p)
     p.set_defaults(func=run)
 
 
-def summarize(records: list[dict]) -> dict:
-    """Statistics of one network's runs (max validation accuracy over epochs, paper-spec A14)."""
-    import numpy as np
-
-    from hybridcv.data import FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD
-
-    acc = np.array([r["max_val_acc"] for r in records])
-    well = acc[acc > WELL_TRAINED_THRESHOLD]
-    return {
-        "n_params": records[0]["n_params"],
-        "runs": len(acc),
-        "max_val_acc_mean": float(acc.mean()),
-        "max_val_acc_sd": float(acc.std(ddof=1)) if len(acc) > 1 else 0.0,
-        "well_trained_mean": float(well.mean()) if len(well) else None,
-        "well_trained_sd": float(well.std(ddof=1)) if len(well) > 1 else None,
-        "share_above_threshold": float((acc > WELL_TRAINED_THRESHOLD).mean()),
-        "share_below_threshold": float((acc <= WELL_TRAINED_THRESHOLD).mean()),
-        "share_failed": float((acc <= FAILED_THRESHOLD).mean()),
-        "best_max_val_acc": float(acc.max()),
-        "wall_time_s": records[0]["ensemble_wall_time_s"],
-    }
-
-
-def format_table(rows: dict[str, dict], svm: dict) -> str:
-    def pm(m, s):
-        return "—" if m is None else f"{m:.3f} ± {s:.3f}" if s is not None else f"{m:.3f}"
-
-    head = ("| network | params | runs | max val acc (all) | well-trained (> 0.72) | "
-            "share > 0.72 | share failed | best | time |")
-    lines = [head, "|" + "---|" * 9]
-    for name, s in rows.items():
-        lines.append(
-            f"| {name} | {s['n_params']} | {s['runs']} | "
-            f"{pm(s['max_val_acc_mean'], s['max_val_acc_sd'])} | "
-            f"{pm(s['well_trained_mean'], s['well_trained_sd'])} | "
-            f"{100 * s['share_above_threshold']:.0f} % | {100 * s['share_failed']:.0f} % | "
-            f"{s['best_max_val_acc']:.3f} | {s['wall_time_s']:.0f} s |")
-    lines.append(f"| linear SVM (C=1, recomputed) | — | 1 | {svm['val_accuracy']:.3f} | — | — | "
-                 f"— | — | — |")
-    lines.append("")
-    lines.append("Threshold for 'well trained': 0.72 (the paper's SVM score; recomputed here: "
-                 f"{svm['val_accuracy']:.3f} validation, {svm['train_accuracy']:.3f} train).")
-    return "\n".join(lines)
-
-
 def run(args: argparse.Namespace) -> int:
-    from hybridcv.cli.train_cmd import train_and_store, write_run_figures
+    from hybridcv.analysis.compare import format_table, network_summary
     from hybridcv.data import svm_baseline
-    from hybridcv.models.spec import ClassicalSpec, HybridSpec
-    from hybridcv.sweep.store import ensure_writable_dir, write_json_atomic
-    from hybridcv.train.loop import TrainConfig
+    from hybridcv.io import ensure_writable_dir, write_json_atomic
+    from hybridcv.sweep.study import configure
 
-    if args.seeds < 1:
-        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
-    spec_a = HybridSpec(2, 1, args.cutoff, a_max=args.a_max)
-    spec_b = ClassicalSpec(2, 1)
-    config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, learning_rate=args.lr,
-                         l1=args.l1)
+    seeds = seeds_from_args(args)
+    options = options_from_args(args)
     out = ensure_writable_dir(args.out)
-    enable_x64_if(spec_a.dtype)
-    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    extra_a, _ = beyond_from_args(args, spec_a)
-    extra_b, _ = beyond_from_args(args, spec_b)
-    rec_a = train_and_store(spec_a, config, seeds, out, args.quiet, desc="A hybrid 120p",
-                            **extra_a)
-    rec_b = train_and_store(spec_b, config, seeds, out, args.quiet, desc="B classical 124p",
-                            **extra_b)
-    rows = {f"A: hybrid M=2 L=1 D={args.cutoff}": summarize(rec_a),
-            "B: classical 8-10-2-4": summarize(rec_b)}
+    study = configure("compare", output=out, seeds=seeds, train=train_settings(args),
+                      hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max},
+                      beyond=options.to_record())
+    result = run_study_args(study, args, progress=not args.quiet, force=True)
+    if not result.ok:
+        return 1
+    records = study_records(study)
+    if records is None:
+        return 0
+    rec_a = [r for r in records if r["spec"]["kind"] == "hybrid"]
+    rec_b = [r for r in records if r["spec"]["kind"] == "classical"]
+    rows = {f"A: hybrid M=2 L=1 D={args.cutoff}": network_summary(rec_a),
+            "B: classical 8-10-2-4": network_summary(rec_b)}
     svm = svm_baseline()
     table = format_table(rows, svm)
     print(table)
@@ -127,6 +90,8 @@ def run(args: argparse.Namespace) -> int:
     write_json_atomic(out / "compare.json", {"networks": rows, "svm": svm,
                                              "epochs": args.epochs, "seeds": seeds})
     if not args.no_figures:
+        from hybridcv.cli.train_cmd import write_run_figures
+
         paths = write_run_figures([("A hybrid", rec_a), ("B classical", rec_b)], out)
         print(f"figures: {', '.join(str(p) for p in paths if p.suffix == '.png')}")
     print(f"records: {out / 'runs'}")

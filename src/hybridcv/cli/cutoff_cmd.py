@@ -1,8 +1,25 @@
-"""``hybridcv cutoff-study``: network A at Fock cutoffs 3..11 x N seeds (paper-spec §6)."""
+"""``hybridcv cutoff-study``: network A at Fock cutoffs 3..11 x N seeds (docs/method.md §6).
+
+A thin front end: the packaged study ``cutoff-study`` with the command's cutoffs, seeds,
+training settings and run options, run by the study engine (resumable, ``--workers``/
+``--slurm``); the tables and the figure come from its records
+(:mod:`hybridcv.analysis.cutoff_study`).
+"""
 
 from __future__ import annotations
 
 import argparse
+
+from hybridcv.cli.common import (
+    add_beyond_args,
+    add_executor_args,
+    add_train_args,
+    options_from_args,
+    run_study_args,
+    seeds_from_args,
+    study_records,
+    train_settings,
+)
 
 HELP = """\
 Train network A (hybrid, 2 modes, 1 CV layer, 120 parameters) at every Fock cutoff of --cutoffs
@@ -13,7 +30,8 @@ trace-threshold search), and write into --out:
                             minimum trace, trained max |r| and its squeezing 10 log10(e^{2r}) dB
   cutoff_summary.csv / .md  per cutoff: mean ± sd (and min/max) of those columns
   cutoff_study.png / .svg   the four quantities against the cutoff
-  runs/<run_id>.json        the ordinary training records (reusable by 'hybridcv report')
+  runs/<run_id>.json        the ordinary training records (reusable by 'hybridcv report');
+                            --out is a study folder: running the command again skips them
 
 The paper attributes the loss of the hybrid advantage above 316 parameters to the cutoff of 5 it
 could afford for large networks (SI); this study measures how network A depends on the cutoff.
@@ -21,7 +39,8 @@ could afford for large networks (SI); this study measures how network A depends 
 examples:
   hybridcv cutoff-study                                   # cutoffs 3..11, 3 seeds, 200 epochs
   hybridcv cutoff-study --cutoffs 3,5,8 --seeds 2 --epochs 50 --out /tmp/cutoffs
-  hybridcv cutoff-study --cutoffs 4-9 --out runs/cutoffs
+  hybridcv cutoff-study --cutoffs 4-9 --out runs/cutoffs --workers 2
+  hybridcv cutoff-study --cutoffs 5,8,11 --loss 0.9 --out runs/cutoffs-lossy
 """
 
 
@@ -55,58 +74,38 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               "squeezing against the Fock cutoff", description=HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--cutoffs", default="3-11", help="cutoffs, e.g. 3-11 or 3,5,8 (default 3-11)")
-    p.add_argument("--seeds", type=int, default=3, help="seeds per cutoff (default 3)")
-    p.add_argument("--first-seed", type=int, default=0)
-    p.add_argument("--epochs", type=int, default=200, help="epochs (default 200)")
-    p.add_argument("--lr", type=float, default=1e-3)
-    p.add_argument("--batch-size", type=int, default=32)
-    p.add_argument("--l1", type=float, default=0.01)
+    add_train_args(p, seeds=3)
+    add_beyond_args(p)
     p.add_argument("--out", default="hybridcv-cutoff-study", help="output folder")
     p.add_argument("--no-figures", action="store_true")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_executor_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    import sys
-
-    from tqdm import tqdm
-
     from hybridcv.analysis.cutoff_study import (
         cutoff_figure,
         format_summary,
-        run_cutoff_study,
         study_rows,
         summarize,
         write_csv,
     )
-    from hybridcv.sweep.store import ensure_writable_dir, write_record
-    from hybridcv.train.loop import TrainConfig
+    from hybridcv.io import ensure_writable_dir
+    from hybridcv.sweep.study import configure
 
     cutoffs = parse_cutoffs(args.cutoffs)
-    if args.seeds < 1:
-        raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
-    if args.first_seed < 0:
-        raise ValueError(f"--first-seed must be >= 0, got {args.first_seed}")
-    config = TrainConfig(epochs=args.epochs, batch_size=args.batch_size, learning_rate=args.lr,
-                         l1=args.l1)
+    seeds = seeds_from_args(args)
+    options = options_from_args(args)
     out = ensure_writable_dir(args.out)
-    seeds = list(range(args.first_seed, args.first_seed + args.seeds))
-    bar = tqdm(total=len(cutoffs) * args.epochs, desc="cutoff study", unit="epoch",
-               file=sys.stderr, disable=args.quiet, dynamic_ncols=True)
-
-    def progress(c, ep, m):
-        bar.update(1)
-        bar.set_postfix(cutoff=c, val=f"{float(m.val_acc.mean()):.3f}")
-
-    def store(c, recs):
-        for r in recs:
-            write_record(out, r)
-
-    try:
-        records = run_cutoff_study(cutoffs, seeds, config, progress=progress, on_records=store)
-    finally:
-        bar.close()
+    study = configure("cutoff-study", output=out, seeds=seeds, train=train_settings(args),
+                      hybrid={"cutoffs": cutoffs}, beyond=options.to_record())
+    result = run_study_args(study, args, progress=not args.quiet, force=True)
+    if not result.ok:
+        return 1
+    records = study_records(study)
+    if records is None:
+        return 0
     rows = study_rows(records)
     summary = summarize(rows)
     write_csv(rows, out / "cutoff_study.csv")

@@ -64,20 +64,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     q.set_defaults(func=run_import)
 
 
-def _x64_for(spec_dict: dict) -> None:
-    from hybridcv.cli.common import enable_x64_if
-
-    enable_x64_if(spec_dict.get("dtype", "complex64"))
-
-
 def run_export(args: argparse.Namespace) -> int:
     from hybridcv.export import export_record, select_record
+    from hybridcv.fock.conventions import x64_for
 
     record = select_record(args.source, seed=args.seed, run_id=args.run_id)
-    _x64_for(record["spec"])
-    files = export_record(record, args.format, args.out, sample=args.sample, split=args.split,
-                          measure=args.measure,
-                          which="initial_params" if args.initial else "params")
+    with x64_for(record["spec"].get("dtype", "complex64")):
+        files = export_record(record, args.format, args.out, sample=args.sample,
+                              split=args.split, measure=args.measure,
+                              which="initial_params" if args.initial else "params")
     print(f"exported run {record.get('run_id')} (seed {record.get('seed')}) as {args.format}:")
     for f in files:
         print(f"  {f}")
@@ -87,10 +82,16 @@ def run_export(args: argparse.Namespace) -> int:
 def run_import(args: argparse.Namespace) -> int:
     from pathlib import Path
 
-    manifest = Path(args.folder) / "manifest.json"
-    if manifest.exists():
-        _x64_for(json.loads(manifest.read_text()).get("spec", {}))
+    from hybridcv.fock.conventions import x64_for
 
+    manifest = Path(args.folder) / "manifest.json"
+    dtype = (json.loads(manifest.read_text()).get("spec", {}).get("dtype", "complex64")
+             if manifest.exists() else "complex64")
+    with x64_for(dtype):
+        return _import(args)
+
+
+def _import(args: argparse.Namespace) -> int:
     import numpy as np
 
     from hybridcv.data import load_dataset

@@ -4,9 +4,13 @@ Each command module exposes ``register(subparsers)``, which adds its subparser a
 ``func=run`` with ``run(args) -> int``. Command modules import nothing heavy at top level (JAX is
 imported inside ``run``), so building the parser for ``--help`` stays fast.
 
-Exit codes: 0 success; 2 bad input (argparse usage errors, and ``ValueError``/``TypeError``/
-``OSError``/``json.JSONDecodeError`` raised by a command, reported as one line
+Exit codes: 0 success; 1 some training task failed (commands that train say which); 2 bad input
+(argparse usage errors, and ``ValueError``/``TypeError``/``OSError``/``json.JSONDecodeError`` or
+a missing optional dependency raised by a command, reported as one line
 ``hybridcv: error: <message>`` on stderr, without a traceback); 130 interrupted.
+
+Messages of the library's ``hybridcv`` logger at level INFO and above (for example a new entry
+in the a_max cache) are shown on stderr as ``hybridcv: <message>``.
 """
 
 from __future__ import annotations
@@ -14,10 +18,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import logging
 import sys
 from collections.abc import Sequence
 
 from hybridcv import __version__
+from hybridcv.errors import MissingDependencyError
 
 PROG = "hybridcv"
 
@@ -29,6 +35,7 @@ COMMANDS: list[str] = ["compare_cmd", "train_cmd", "amax_cmd", "simulate_cmd", "
 #: ``OSError`` and ``json.JSONDecodeError`` a ``ValueError``; they are listed for the reader.
 EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
     ValueError, TypeError, FileNotFoundError, OSError, json.JSONDecodeError,
+    MissingDependencyError,
 )
 
 EXIT_OK = 0
@@ -48,7 +55,8 @@ examples:
   hybridcv simulate example                      # the circuit shipped with hybridcv
   hybridcv simulate circuit.json --modes 2 --cutoff 10 --dtype complex128
 
-exit status: 0 success, 2 bad input (the message names the bad value), 130 interrupted."""
+exit status: 0 success, 1 a training task failed, 2 bad input (the message names the bad value),
+130 interrupted."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -67,6 +75,24 @@ def build_parser() -> argparse.ArgumentParser:
         module = importlib.import_module(f"hybridcv.cli.{name}")
         module.register(subparsers)
     return parser
+
+
+class _StderrHandler(logging.Handler):
+    """Library log messages as ``hybridcv: <message>`` on the current ``sys.stderr``."""
+
+    def emit(self, record: logging.LogRecord) -> None:
+        try:
+            print(f"{PROG}: {record.getMessage()}", file=sys.stderr)
+        except Exception:  # noqa: BLE001 - a log line must never break a command
+            self.handleError(record)
+
+
+def _show_library_log() -> None:
+    log = logging.getLogger(PROG)
+    if not any(isinstance(h, _StderrHandler) for h in log.handlers):
+        log.addHandler(_StderrHandler(logging.INFO))
+    if log.level == logging.NOTSET or log.level > logging.INFO:
+        log.setLevel(logging.INFO)
 
 
 def _one_line(exc: BaseException) -> str:
@@ -90,6 +116,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     The console script calls ``sys.exit(main())``; ``python -m hybridcv`` does the same.
     """
     parser = build_parser()
+    _show_library_log()
     try:
         args = parser.parse_args(None if argv is None else list(argv))
     except SystemExit as exc:  # --help, --version and usage errors (code 2)

@@ -2,16 +2,15 @@
 
 A thin wrapper around :func:`hybridcv.fock.simulate`. JAX is imported inside :func:`run`, never at
 module import. For ``--dtype complex128`` this command (the CLI edge, never the library) turns on
-``jax_enable_x64`` for the duration of the call and restores the previous setting afterwards.
+``jax_enable_x64`` for the duration of the call (:func:`hybridcv.fock.conventions.x64_for`) and
+restores the previous setting afterwards.
 """
 
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import sys
-from collections.abc import Iterator
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -123,22 +122,6 @@ def read_circuit(source: str) -> tuple[Any, dict[str, Any]]:
                     f"got {type(data).__name__}")
 
 
-@contextlib.contextmanager
-def _x64(enabled: bool) -> Iterator[None]:
-    """Enable ``jax_enable_x64`` inside the block (CLI edge only) and restore it after."""
-    if not enabled:
-        yield
-        return
-    import jax
-
-    old = jax.config.jax_enable_x64
-    jax.config.update("jax_enable_x64", True)
-    try:
-        yield
-    finally:
-        jax.config.update("jax_enable_x64", old)
-
-
 def _resolve(flag: Any, defaults: dict[str, Any], key: str, option: str) -> Any:
     if flag is not None:
         return flag
@@ -152,8 +135,9 @@ def simulate_to_dict(ops: Any, n_modes: Any, cutoff: Any, dtype: Any, ket: bool)
     import numpy as np
 
     from hybridcv.fock import simulate
+    from hybridcv.fock.conventions import x64_for
 
-    with _x64(dtype == "complex128"):
+    with x64_for(dtype):
         res = simulate(ops, n_modes, cutoff, dtype=dtype)
     out: dict[str, Any] = {"n_modes": n_modes, "cutoff": cutoff, "dtype": str(dtype)}
     out.update(res.to_dict())

@@ -12,7 +12,15 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from hybridcv.cli.common import add_beyond_args
+from hybridcv.cli.common import (
+    add_beyond_args,
+    add_executor_args,
+    beyond_settings,
+    executor_of,
+    options_from_args,
+    run_study_args,
+    slurm_of,
+)
 
 NAME = "sweep"
 
@@ -24,13 +32,15 @@ finished runs, so an interrupted study (Ctrl-C, a lost job, even kill -9) resume
 stopped, with no run lost or duplicated."""
 
 EPILOG = """\
-study files (TOML; the packaged ones can be named: paper, paper-subset, question-316, smoke):
+study files (TOML; the packaged ones can be named: paper, paper-subset, question-316, smoke,
+compare, cutoff-study):
   name = "mystudy"               # default: the file name
   output = "studies/mystudy"     # relative to the working directory; --output overrides
   chunk_size = 10                # seeds per task: one task = one size x a chunk of seeds,
                                  # trained as one vmapped ensemble
-  [train]                        # epochs, batch_size, learning_rate, l1, adam_eps
+  [train]                        # epochs, batch_size, learning_rate, l1, adam_eps, gradient
   epochs = 200
+  [beyond]                       # loss, detector_efficiency, shots, train_noise_bits
   [[group]]                      # a grid: modes x layers (x cutoffs), repeatable
   kind = "hybrid"                # or "classical" (no cutoffs)
   modes = [2, 3]
@@ -79,31 +89,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the file's 'output')")
     add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
-    g = r.add_argument_group("executors")
-    g.add_argument("--workers", "-w", type=int, metavar="N",
-                   help="Dask LocalCluster of N worker processes (with --slurm: N jobs)")
-    g.add_argument("--scheduler", metavar="ADDRESS",
-                   help="join a running Dask scheduler (tcp://host:port)")
-    g.add_argument("--scheduler-file", metavar="FILE",
-                   help="join the Dask scheduler described by FILE")
-    g.add_argument("--shard", metavar="i/N",
-                   help="run only the i-th (0-based) of N deterministic slices of the tasks")
-    s = r.add_argument_group("SLURM (dask-jobqueue)")
-    s.add_argument("--slurm", action="store_true", help="run the workers as SLURM jobs")
-    s.add_argument("--queue", metavar="PARTITION", help="SLURM partition")
-    s.add_argument("--account", metavar="ACCOUNT", help="SLURM account")
-    s.add_argument("--walltime", default="04:00:00", metavar="HH:MM:SS",
-                   help="per job (default 04:00:00)")
-    s.add_argument("--memory", default="8GB", metavar="MEM", help="per job (default 8GB)")
-    s.add_argument("--cores", type=int, default=1, metavar="N",
-                   help="CPUs per job (default 1; each job runs one task at a time)")
-    s.add_argument("--gpus", type=int, default=0, metavar="N", help="GPUs per job (--gres)")
-    s.add_argument("--job-prologue", action="append", default=[], metavar="CMD",
-                   help="shell line run before the worker, e.g. 'module load cuda' (repeatable)")
-    s.add_argument("--job-extra", action="append", default=[], metavar="OPT",
-                   help="extra #SBATCH option, e.g. --constraint=v100 (repeatable)")
-    s.add_argument("--print-job-script", action="store_true",
-                   help="print the job script and exit without submitting anything")
+    add_executor_args(r)
     o = r.add_argument_group("other")
     o.add_argument("--dry-run", action="store_true",
                    help="print the study and the tasks that would run, train nothing")
@@ -113,9 +99,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     bar.add_argument("--progress", action="store_true",
                      help="always draw the progress bar (default: only on a terminal)")
     bar.add_argument("--no-progress", action="store_true", help="no progress bar")
-    o.add_argument("--no-compile-cache", action="store_true",
-                   help="do not use JAX's persistent compilation cache "
-                        "(default: under $HYBRIDCV_CACHE_DIR or ~/.cache/hybridcv)")
+    o.add_argument("--print-job-script", action="store_true",
+                   help="with --slurm: print the job script and exit without submitting anything")
     r.set_defaults(func=run)
 
     st = sub.add_parser("status", help="done / pending / failed runs per size",
@@ -153,87 +138,40 @@ def _study_dir(arg: str) -> Path:
         return p
 
 
-def _executor(args: argparse.Namespace) -> str:
-    if args.slurm:
-        if args.scheduler or args.scheduler_file:
-            raise ValueError("--slurm starts its own scheduler; drop --scheduler/--scheduler-file")
-        return "slurm"
-    if args.workers is not None or args.scheduler or args.scheduler_file:
-        return "dask"
-    return "local"
-
-
 def run_run(args: argparse.Namespace) -> int:
-    from hybridcv.sweep.executors import (
-        MissingDependencyError,
-        SlurmOptions,
-        parse_shard,
-        run_study,
-        shard_tasks,
-    )
+    from hybridcv.sweep.executors import parse_shard, shard_tasks
     from hybridcv.sweep.study import load_study
-    from hybridcv.sweep.worker import default_compile_cache, missing
+    from hybridcv.sweep.worker import missing
 
     study = load_study(args.study)
     if args.output:
         study = study.with_output(args.output)
-    study = study.with_beyond(loss=args.loss, detector_efficiency=args.detector_efficiency,
-                              shots=args.shots, train_noise_bits=args.train_noise_bits)
+    options_from_args(args)  # checks the flags, naming them
+    study = study.with_beyond(**beyond_settings(args))
     shard = parse_shard(args.shard) if args.shard else None
-    if args.workers is not None and args.workers < 1:
-        raise ValueError(f"--workers must be >= 1, got {args.workers}")
-    for name in ("cores", "gpus"):
-        v = getattr(args, name)
-        if v < (1 if name == "cores" else 0):
-            raise ValueError(f"--{name} must be >= {1 if name == 'cores' else 0}, got {v}")
-    executor = _executor(args)
-    slurm = SlurmOptions(queue=args.queue, account=args.account, walltime=args.walltime,
-                         memory=args.memory, cores=args.cores, gpus=args.gpus,
-                         prologue=tuple(args.job_prologue), extra=tuple(args.job_extra))
-    try:
-        if args.print_job_script:
-            if executor != "slurm":
-                raise ValueError("--print-job-script needs --slurm")
-            from hybridcv.sweep.dask_executor import slurm_job_script
+    executor = executor_of(args)
+    slurm = slurm_of(args)
+    if args.print_job_script:
+        if executor != "slurm":
+            raise ValueError("--print-job-script needs --slurm")
+        from hybridcv.sweep.dask_executor import slurm_job_script
 
-            print(slurm_job_script(slurm, Path(study.output).resolve() / "slurm-logs"))
-            return 0
-        if args.dry_run:
-            print(study.summary())
-            tasks = study.tasks() if shard is None else shard_tasks(study.tasks(), *shard)
-            out = Path(study.output)
-            n_missing = 0
-            print(f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(tasks)}")
-            for t in tasks:
-                m = len(missing(out, t)) if out.is_dir() else len(t.seeds)
-                n_missing += m
-                print(f"  {t.task_id:<30} {len(t.seeds):>3} runs, {m:>3} to train")
-            print(f"{n_missing} runs to train with the {executor} executor")
-            return 0
-        compile_cache = None if args.no_compile_cache else default_compile_cache()
-
-        def on_plan(tasks: list, n_missing: int) -> None:
-            print(f"hybridcv: study {study.name!r} -> {study.output}: {n_missing} runs to train "
-                  f"in {len(tasks)} tasks ({executor} executor)", file=sys.stderr)
-
-        result = run_study(study, study.output, executor=executor, workers=args.workers,
-                           scheduler=args.scheduler, scheduler_file=args.scheduler_file,
-                           slurm=slurm, shard=shard,
-                           progress=False if args.no_progress else True if args.progress
-                           else None,
-                           compile_cache=compile_cache, force=args.force, on_plan=on_plan)
-    except MissingDependencyError as exc:
-        print(f"hybridcv: error: {exc}", file=sys.stderr)
-        return 2
-    print(f"hybridcv: {result.trained} runs trained, {result.already_done} already done, "
-          f"{len(result.failed)} tasks failed, {result.wall_time_s:.1f} s", file=sys.stderr)
-    if result.failed:
-        for tid, msg in result.failed:
-            print(f"  failed: {tid}: {msg}", file=sys.stderr)
-        print(f"hybridcv: see 'hybridcv sweep status {study.output}'; run again to retry",
-              file=sys.stderr)
-        return 1
-    return 0
+        print(slurm_job_script(slurm, Path(study.output).resolve() / "slurm-logs"))
+        return 0
+    if args.dry_run:
+        print(study.summary())
+        tasks = study.tasks() if shard is None else shard_tasks(study.tasks(), *shard)
+        out = Path(study.output)
+        n_missing = 0
+        print(f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(tasks)}")
+        for t in tasks:
+            m = len(missing(out, t)) if out.is_dir() else len(t.seeds)
+            n_missing += m
+            print(f"  {t.task_id:<30} {len(t.seeds):>3} runs, {m:>3} to train")
+        print(f"{n_missing} runs to train with the {executor} executor")
+        return 0
+    progress = False if args.no_progress else True if args.progress else None
+    return 0 if run_study_args(study, args, progress=progress, force=args.force).ok else 1
 
 
 def run_status(args: argparse.Namespace) -> int:

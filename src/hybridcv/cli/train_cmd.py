@@ -1,26 +1,33 @@
-"""``hybridcv train``: train N seeds of one network as one compiled ensemble; write records."""
+"""``hybridcv train``: train N seeds of one network as one compiled ensemble; write records.
+
+A thin front end over the study engine: the network, its seeds and settings become a one-size
+study (:func:`hybridcv.sweep.study.single_network_study`) run into ``--out``, so a repeated or
+interrupted command resumes, and ``--workers``/``--slurm`` distribute it.
+"""
 
 from __future__ import annotations
 
 import argparse
 
 from hybridcv.cli.common import (
-    EpochBar,
     add_beyond_args,
+    add_executor_args,
     add_network_args,
     add_train_args,
-    beyond_from_args,
     config_from_args,
-    enable_x64_if,
+    options_from_args,
+    run_study_args,
     seeds_from_args,
     spec_from_args,
+    study_records,
 )
 
 HELP = """\
 Train --seeds seeds of one hybrid or classical network on the paper's dataset (8 features,
 4 classes, 700/300 split) as ONE vmapped, jit-compiled program, and write one JSON record per
 run into OUT/runs/ (spec, seed, per-epoch metrics, parameters, minimum trace, wall time, device,
-versions), plus accuracy curves and output-activation figures.
+versions), plus accuracy curves and output-activation figures. OUT is a study folder: running
+the command again skips the runs already there ('hybridcv sweep status OUT' shows them).
 
 examples:
   hybridcv train --kind hybrid --modes 2 --layers 1 --cutoff 11 --seeds 10 --epochs 200 --out runs/A
@@ -40,42 +47,35 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--out", required=True, help="output folder (created; must be writable)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_executor_args(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    from hybridcv.sweep.store import ensure_writable_dir
+    from hybridcv.fock.conventions import x64_for
+    from hybridcv.io import ensure_writable_dir
+    from hybridcv.sweep.study import single_network_study
 
     spec = spec_from_args(args)
     config = config_from_args(args)
     seeds = seeds_from_args(args)
+    options = options_from_args(args).for_kind(spec.kind)
     out = ensure_writable_dir(args.out)
-    enable_x64_if(getattr(spec, "dtype", "complex64"))
-    extra, _ = beyond_from_args(args, spec)
-    records = train_and_store(spec, config, seeds, out, quiet=args.quiet,
-                              desc=f"{spec.kind} M={spec.modes} L={spec.layers}", **extra)
-    print_summary(records)
-    if not args.no_figures:
-        from hybridcv.analysis.training_figures import label
+    study = single_network_study(spec, config, seeds, out, options)
+    with x64_for(getattr(spec, "dtype", "complex64")):
+        result = run_study_args(study, args, progress=not args.quiet, force=True)
+        if not result.ok:
+            return 1
+        records = study_records(study)
+        if records is None:
+            return 0
+        print_summary(records)
+        if not args.no_figures:
+            from hybridcv.analysis.training_figures import label
 
-        paths = write_run_figures([(label(records[0]), records)], out)
-        print(f"figures: {', '.join(str(p) for p in paths if p.suffix == '.png')}")
+            paths = write_run_figures([(label(records[0]), records)], out)
+            print(f"figures: {', '.join(str(p) for p in paths if p.suffix == '.png')}")
     return 0
-
-
-def train_and_store(spec, config, seeds, out, quiet=False, desc="train", **kwargs) -> list[dict]:
-    """Train, write every record atomically into ``out/runs``, return the records."""
-    from hybridcv.sweep.store import write_record
-    from hybridcv.train.run import train_records
-
-    bar = EpochBar(config.epochs, desc, disable=quiet)
-    try:
-        records = train_records(spec, config, seeds, progress=bar, **kwargs)
-    finally:
-        bar.close()
-    for r in records:
-        write_record(out, r)
-    return records
 
 
 def print_summary(records: list[dict]) -> None:

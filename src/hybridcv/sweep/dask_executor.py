@@ -19,15 +19,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from hybridcv.errors import MissingDependencyError
 from hybridcv.sweep.progress import ProgressBar, SweepResult
 from hybridcv.sweep.study import Task
 from hybridcv.sweep.worker import note_failure, read_progress, run_task
 
 POLL_S = 0.5
-
-
-class MissingDependencyError(RuntimeError):
-    """An optional dependency (Dask, dask-jobqueue) is not installed."""
+__all__ = ["MissingDependencyError", "SlurmOptions", "dask_client", "import_distributed",
+           "import_jobqueue", "make_slurm_cluster", "run_on_dask", "slurm_job_script"]
 
 
 @dataclass(frozen=True)

@@ -424,14 +424,18 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
             seen[s.key()] = i
             sizes.append(s)
     beyond = _beyond(f"{where}: beyond", d.get("beyond", {}))
-    if train.gradient == "parameter_shift":
-        if any(s.kind != "hybrid" for s in sizes):
-            raise _fail(f"{where}: train.gradient", "'parameter_shift' is for hybrid networks "
-                                                    "only; this study has classical groups")
-        if beyond.physical:
-            raise _fail(f"{where}: train.gradient", "'parameter_shift' needs the ideal circuit: "
-                                                    "no loss, detector_efficiency or shots")
+    _check_gradient(f"{where}: train.gradient", train, sizes, beyond)
     return Study(name, tuple(sizes), train, Path(output), chunk, description, source, beyond)
+
+
+def _check_gradient(where: str, train: TrainConfig, sizes: Iterable[Size],
+                    beyond: RunOptions) -> None:
+    """Parameter-shift rules are for the ideal circuit: no loss, detector efficiency or shots on
+    a hybrid network trained with them."""
+    if (train.gradient == "parameter_shift" and beyond.physical
+            and any(s.kind == "hybrid" for s in sizes)):
+        raise _fail(where, "'parameter_shift' needs the ideal circuit: no loss, "
+                           "detector_efficiency or shots")
 
 
 # ---- files and packaged studies --------------------------------------------------------------
@@ -514,5 +518,6 @@ def single_network_study(spec: Spec, config: TrainConfig, seeds: Iterable[int],
     """A study of one network: ``seeds`` of ``spec`` trained with ``config`` as one ensemble
     (what ``hybridcv train`` runs)."""
     size = Size.of_spec(spec, seeds)
+    _check_gradient(name, config, (size,), beyond or RunOptions())
     return Study(name, (size,), config, Path(output), size.chunk_size,
                  f"{size.label}, {len(size.seeds)} seeds", None, beyond or RunOptions())
