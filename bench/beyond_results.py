@@ -22,21 +22,48 @@ import numpy as np
 
 
 def _train(spec, seeds, epochs, out, **beyond):
-    from hybridcv.models.amax import resolve_a_max
-    from hybridcv.models.lossy import trainer_kwargs
-    from hybridcv.models.spec import HybridSpec
-    from hybridcv.sweep.store import write_record
+    from hybridcv.records import write_record
+    from hybridcv.sweep.worker import train_task
     from hybridcv.train.loop import TrainConfig
-    from hybridcv.train.run import train_records
+    from hybridcv.train.options import RunOptions
 
-    a_max = resolve_a_max(spec) if isinstance(spec, HybridSpec) else None
-    kw, options = trainer_kwargs(spec, a_max, **beyond)
+    options = RunOptions(**beyond).for_kind(spec.kind)
     t0 = time.perf_counter()
-    recs = train_records(spec, TrainConfig(epochs=epochs), seeds, a_max=a_max,
-                         options=options or None, **kw)
+    recs = train_task(spec, TrainConfig(epochs=epochs), seeds, options)
     for r in recs:
         write_record(out, r)
     return recs, time.perf_counter() - t0
+
+
+def accuracy_vs_shots(spec, params, a_max, x, y, shots, repeats=5, seed=0):
+    """Accuracy of trained ``params`` on ``(x, y)`` read out with N shots, for each N of
+    ``shots`` (``None`` = exact), over ``repeats`` independent shot keys: one row per N with the
+    mean and sd (``ddof=1``) of the accuracy."""
+    import jax
+    import jax.numpy as jnp
+
+    from hybridcv.train.options import RunOptions
+
+    x = jnp.asarray(x, jnp.float32)
+    y = jnp.asarray(y)
+    rows = []
+    for n in shots:
+        fwd = jax.jit(RunOptions(shots=n).forward(spec, a_max))
+        reps = 1 if n is None else repeats
+        accs = []
+        for r in range(reps):
+            probs = fwd(params, x, jax.random.PRNGKey(seed * 1000 + r)).probs
+            accs.append(float(jnp.mean(jnp.argmax(probs, -1) == y)))
+        a = np.asarray(accs)
+        rows.append({"shots": n, "acc_mean": float(a.mean()),
+                     "acc_sd": float(a.std(ddof=1)) if a.size > 1 else 0.0, "repeats": reps})
+    return rows
+
+
+def record_params(record):
+    from hybridcv.records import record_network
+
+    return record_network(record).params
 
 
 def _stats(v) -> tuple[float, float]:
@@ -69,9 +96,7 @@ def run_loss(args) -> dict:
 
 
 def run_shots(args) -> dict:
-    from hybridcv.models.lossy import accuracy_vs_shots
     from hybridcv.models.spec import HybridSpec
-    from hybridcv.train.predict import record_params
     from hybridcv.train.run import paper_data
 
     spec = HybridSpec(2, 1, args.cutoff)
@@ -125,7 +150,6 @@ def run_noise(args) -> dict:
 
     from hybridcv.models.spec import ClassicalSpec, HybridSpec
     from hybridcv.noise import robustness_curve
-    from hybridcv.train.predict import record_params
     from hybridcv.train.run import paper_data
 
     data = paper_data()

@@ -28,7 +28,7 @@ A_MAX_A = 0.4489  # paper-spec A9: the a_max of M=2, L=1, cutoff 11
 
 def train_networks(folder: Path, epochs: int, seeds: list[int]) -> float:
     from hybridcv.models.spec import ClassicalSpec, HybridSpec
-    from hybridcv.sweep.store import write_record
+    from hybridcv.records import write_record
     from hybridcv.train.loop import TrainConfig
     from hybridcv.train.run import train_records
 

@@ -6,7 +6,7 @@ time per step, parameter shift vs autodiff, for network A (hybrid, 2 modes, 1 CV
 
 On hardware one *circuit evaluation* is one estimate of <x_k> on all modes from one circuit
 configuration (many shots, not counted here); a step needs B unshifted runs plus B runs per shift
-of every gate parameter (hybridcv.train.param_shift.circuit_evaluations). In simulation both
+of every gate parameter (hybridcv.models.param_shift.circuit_evaluations). In simulation both
 methods run as the compiled Trainer epoch (22 steps on the 700 training samples); the time per
 step is the epoch time / 22, after a separate compilation. a_max defaults to the authors'
 0.4489 for this network (paper-spec §5): it changes values, not costs.
@@ -20,8 +20,8 @@ import time
 
 
 def evaluation_table(cutoff: int, batch: int) -> dict:
+    from hybridcv.models.param_shift import circuit_evaluations
     from hybridcv.models.spec import HybridSpec
-    from hybridcv.train.param_shift import circuit_evaluations
 
     return circuit_evaluations(HybridSpec(2, 1, cutoff=cutoff, a_max=0.4489), batch_size=batch)
 

@@ -1,4 +1,5 @@
-"""Projected wall time of src/hybridcv/configs/paper.toml on this machine, from timed samples (extrapolated).
+"""Projected wall time of the packaged paper study (src/hybridcv/configs/paper.toml) on this
+machine, from timed samples (extrapolated).
 
     python bench/sweep_projection.py [--epochs 2] [--quick] [--json out.json]
 

@@ -100,7 +100,7 @@ def test_report_cli_on_a_study_folder(tmp_path, monkeypatch, capsys):
     from hybridcv.sweep.study import load_study
 
     def fake(spec, config, seeds, **_):
-        from hybridcv.sweep.store import record_run_id
+        from hybridcv.records import record_run_id
 
         recs = []
         for s in seeds:

@@ -7,10 +7,10 @@ import csv
 
 import pytest
 
-from hybridcv.cli.common import beyond_from_args
+from hybridcv.cli.common import options_from_args
 from hybridcv.cli.cutoff_cmd import parse_cutoffs
 from hybridcv.cli.main import main
-from hybridcv.sweep.store import load_records, run_id
+from hybridcv.records import load_records, run_id
 
 
 @pytest.fixture(autouse=True)
@@ -41,17 +41,18 @@ def test_compare_flags_apply_loss_to_a_and_noise_to_both(tmp_path):
     assert recs["hybrid"]["a_max"] == 0.14
 
 
-def test_beyond_from_args_builds_hooks_and_options():
+def test_options_from_args_builds_run_options():
     from hybridcv.models.spec import HybridSpec
+    from hybridcv.train.options import RunOptions
 
     spec = HybridSpec(2, 1, 3, a_max=0.14)
     args = argparse.Namespace(loss=None, detector_efficiency=None, shots=None,
                               train_noise_bits=None)
-    assert beyond_from_args(args, spec) == ({}, None)
+    assert options_from_args(args) == RunOptions() and options_from_args(args).plain
     args.shots, args.loss = 50, 1.0
-    kw, a_max = beyond_from_args(args, spec)
-    assert a_max == 0.14 and kw["options"] == {"shots": 50} and callable(kw["forward_fn"])
-    assert kw["a_max"] == 0.14 and "param_noise" not in kw
+    opts = options_from_args(args)
+    assert opts.to_record() == {"shots": 50} and callable(opts.forward(spec, 0.14))
+    assert opts.train_noise_bits is None
 
 
 @pytest.mark.parametrize("argv,needle", [

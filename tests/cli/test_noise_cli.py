@@ -9,12 +9,11 @@ import jax
 import pytest
 
 from hybridcv.cli.main import COMMANDS, main
-from hybridcv.cli.noise_cmd import select_record
 from hybridcv.models.network import init_params
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
-from hybridcv.sweep.store import record_run_id, write_record
+from hybridcv.noise.select import select_record
+from hybridcv.records import record_run_id, tree_to_lists, write_record
 from hybridcv.train.loop import TrainConfig
-from hybridcv.train.run import tree_to_lists
 
 # 2 ENOB values x 3 draws: the grid shape of tests/noise/test_curves.py, whose compiled program
 # (same spec, same data) this file then reuses when both run in one session

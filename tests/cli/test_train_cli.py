@@ -8,7 +8,7 @@ import os
 import pytest
 
 from hybridcv.cli.main import main
-from hybridcv.sweep.store import load_records
+from hybridcv.records import load_records
 
 
 @pytest.fixture(autouse=True)

@@ -27,8 +27,7 @@ from hybridcv.fock import simulate
 from hybridcv.fock.circuit import cv_layer_ops, hybrid_encoding_ops
 from hybridcv.models.hybrid import CV_NAMES, cv_shapes, encode, hybrid_forward
 from hybridcv.models.spec import HybridSpec
-from hybridcv.sweep.store import write_record
-from hybridcv.train.run import tree_from_lists, tree_to_lists
+from hybridcv.records import tree_from_lists, tree_to_lists, write_record
 
 A_MAX = 0.3
 

@@ -8,9 +8,15 @@ import numpy as np
 import pytest
 
 from hybridcv.fock import simulate
-from hybridcv.models.hybrid import CV_NAMES, encode, encoding_scale, hybrid_forward
-from hybridcv.models.network import count_array_parameters, init_params
+from hybridcv.models.hybrid import encode, encoding_scale, hybrid_forward
+from hybridcv.models.network import init_params
 from hybridcv.models.spec import ClassicalSpec, HybridSpec, make_spec
+from hybridcv.models.vocab import CV_NAMES
+
+
+def count_array_parameters(params: dict) -> int:
+    """Number of scalars in a parameter pytree (what ``spec.n_params`` must count)."""
+    return sum(int(a.size) for a in jax.tree_util.tree_leaves(params))
 
 
 def _op_list(spec: HybridSpec, enc: np.ndarray, cv: dict) -> list[dict]:
@@ -82,6 +88,17 @@ def test_initialisation_ranges_and_counts():
     assert np.all(np.asarray(const["cv"]["r"]) == np.float32(0.25))
     c = ClassicalSpec(3, 2)
     assert count_array_parameters(init_params(c, jax.random.PRNGKey(0))) == c.n_params == 235
+
+
+@pytest.mark.parametrize("n_in,n_out,want", [(8, 4, 217), (3, 2, 134), (12, 7, 289)])
+def test_n_params_counts_the_widths(n_in, n_out, want):
+    """``HybridSpec.n_params`` is 5M(n_in + 1) + L(2M(M-1) + 7M) + n_out(M + 1) at any widths
+    (it used to ignore n_in and n_out) and equals the initialised parameter count."""
+    spec = HybridSpec(3, 2, cutoff=5, a_max=0.25, n_in=n_in, n_out=n_out)
+    assert spec.n_params == 15 * (n_in + 1) + 2 * 33 + n_out * 4 == want
+    assert count_array_parameters(init_params(spec, jax.random.PRNGKey(1), 0.25)) == want
+    c = ClassicalSpec(3, 2, n_in=n_in, n_out=n_out)
+    assert count_array_parameters(init_params(c, jax.random.PRNGKey(0))) == c.n_params
 
 
 @pytest.mark.parametrize("kwargs,match", [

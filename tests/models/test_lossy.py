@@ -1,4 +1,5 @@
-"""Lossy hybrid networks, finite-shot readout and noise-aware training (hybridcv.models.lossy)."""
+"""Lossy hybrid networks, finite-shot readout and noise-aware training (hybridcv.models.lossy,
+hybridcv.models.hybrid's quantum pass, RunOptions and hybridcv.noise.training_noise)."""
 
 from __future__ import annotations
 
@@ -9,15 +10,17 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hybridcv.models.lossy import (
-    LossModel,
-    lossy_forward,
-    make_forward,
-    make_param_noise,
-    trainer_kwargs,
-)
+from hybridcv.models.hybrid import hybrid_forward as lossy_forward
+from hybridcv.models.lossy import LossModel
 from hybridcv.models.network import forward, init_params
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
+from hybridcv.noise import training_noise as make_param_noise
+from hybridcv.train.options import RunOptions
+
+
+def make_forward(spec, a_max, **settings):
+    """The forward function of ``spec`` under the run options ``settings``."""
+    return RunOptions(**settings).forward(spec, a_max)
 
 A_MAX = 0.3
 SPEC2 = HybridSpec(2, 2, 4, a_max=A_MAX)  # two layers, cutoff 4: small and fast
@@ -174,18 +177,31 @@ def test_training_step_sees_fresh_noise(batch):
     assert float(loss(p, x, y, w, k1)[0]) == l1  # same key, same noise
 
 
-def test_trainer_kwargs_and_options():
-    kw, opts = trainer_kwargs(SPEC1, A_MAX)
-    assert kw == {} and opts == {}
-    kw, opts = trainer_kwargs(SPEC1, A_MAX, loss=0.9, detector_efficiency=0.8, shots=10,
-                              train_noise_bits=6)
-    assert set(kw) == {"forward_fn", "param_noise"}
-    assert opts == {"loss": 0.9, "detector_efficiency": 0.8, "shots": 10,
-                    "train_noise_bits": 6.0}
-    kw, opts = trainer_kwargs(ClassicalSpec(2, 1), None, train_noise_bits=5)
-    assert set(kw) == {"param_noise"}
+def test_run_options_record_and_forward():
+    assert RunOptions().to_record() == {} and RunOptions().plain
+    opts = RunOptions(loss=0.9, detector_efficiency=0.8, shots=10, train_noise_bits=6)
+    assert opts.to_record() == {"loss": 0.9, "detector_efficiency": 0.8, "shots": 10,
+                                "train_noise_bits": 6.0}
+    assert RunOptions.from_record(opts.to_record()) == opts
+    assert opts.for_kind("classical").to_record() == {"train_noise_bits": 6.0}
+    assert opts.inference().to_record() == {"loss": 0.9, "detector_efficiency": 0.8,
+                                            "shots": 10}
+    assert opts.loss_model == LossModel(0.9, 1.0, 0.8, 10)
+    assert callable(opts.forward(SPEC1, A_MAX))
     with pytest.raises(ValueError, match="hybrid networks only"):
-        trainer_kwargs(ClassicalSpec(2, 1), None, loss=0.9)
+        opts.forward(ClassicalSpec(2, 1), None)
+    with pytest.raises(ValueError, match="unknown run option.*'photons'"):
+        RunOptions.from_record({"photons": 3})
+
+
+@pytest.mark.parametrize("bad,match", [(dict(loss=1.5), "loss must be a transmissivity in"),
+                                       (dict(detector_efficiency=-0.1), "detector_efficiency"),
+                                       (dict(shots=0), "shots must be >= 1, got 0"),
+                                       (dict(train_noise_bits=0), "train_noise_bits must be > 0"),
+                                       (dict(loss=float("nan")), "loss")])
+def test_bad_run_options_name_the_value(bad, match):
+    with pytest.raises(ValueError, match=match):
+        RunOptions(**bad)
 
 
 @pytest.mark.parametrize("bad", [dict(layer_eta=1.5), dict(detector_efficiency=-0.1),

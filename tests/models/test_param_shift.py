@@ -1,4 +1,4 @@
-"""Parameter-shift gradients (hybridcv.train.param_shift) against autodiff, in complex128.
+"""Parameter-shift gradients (hybridcv.models.param_shift) against autodiff, in complex128.
 
 Network A (2 modes, 1 CV layer) at cutoffs 5 and 11: for every gate kind with an exact
 (trigonometric polynomial) rule, the gradient of a weighted readout must match autodiff to 1e-10
@@ -17,10 +17,11 @@ import numpy as np
 import pytest
 from jax.flatten_util import ravel_pytree
 
-from hybridcv.models.hybrid import encode, hybrid_forward, init_hybrid
+from hybridcv.models import param_shift as ps
+from hybridcv.models.hybrid import encode, hybrid_forward, init_hybrid, quantum_layer
 from hybridcv.models.network import l1_amplitudes
 from hybridcv.models.spec import HybridSpec
-from hybridcv.train import param_shift as ps
+from hybridcv.models.vocab import CV_NAMES, FEATURES
 from hybridcv.train.loop import Data, TrainConfig, Trainer, cross_entropy
 from hybridcv.train.run import paper_data
 
@@ -60,12 +61,20 @@ def test_trig_rule_exact_for_trig_polynomials(freqs):
         assert abs(rule.apply(f, t) - exact) <= 1e-11 * max(1.0, np.abs(w * (a + b)).sum())
 
 
+def equidistant_weights(r: int) -> tuple[np.ndarray, np.ndarray]:
+    """Closed form for ``Omega = {1..R}``: shifts ``x_mu = (2 mu - 1) pi / (2R)``, mu = 1..2R,
+    weights ``(-1)^(mu-1) / (4R sin^2(x_mu / 2))`` (Wierichs et al. 2022)."""
+    mu = np.arange(1, 2 * r + 1)
+    x = (2.0 * mu - 1.0) * np.pi / (2.0 * r)
+    return x, (-1.0) ** (mu - 1) / (4.0 * r * np.sin(x / 2.0) ** 2)
+
+
 def test_contiguous_rule_is_the_equidistant_closed_form():
     r1 = ps.trig_rule((1,))
     assert r1.shifts == pytest.approx((np.pi / 2, -np.pi / 2)) and r1.weights == (0.5, -0.5)
     for r in (3, 10, 40):
         rule = ps.trig_rule(tuple(range(1, r + 1)))
-        x, w = ps.equidistant_weights(r)
+        x, w = equidistant_weights(r)
         got = sorted(zip(np.mod(rule.shifts, 2 * np.pi), rule.weights, strict=True))
         np.testing.assert_allclose([g[0] for g in got], x, atol=1e-12)
         np.testing.assert_allclose([g[1] for g in got], w, rtol=1e-9, atol=1e-12)
@@ -73,14 +82,14 @@ def test_contiguous_rule_is_the_equidistant_closed_form():
 
 def test_frequency_tables():
     spec = HybridSpec(2, 2, cutoff=11, a_max=A_MAX)
-    top = {n: max(ps.cv_rule(spec, n, 0, 1e-5).frequencies or (0,)) for n in ps.CV_NAMES
+    top = {n: max(ps.cv_rule(spec, n, 0, 1e-5).frequencies or (0,)) for n in CV_NAMES
            if n not in ("r", "a")}
     assert top == {"theta_1": 40, "theta_2": 40, "phi_1": 20, "phi_2": 20, "varphi_1": 10,
                    "varphi_2": 10, "phi_r": 10, "phi_a": 20, "k": 100}
     assert ps.cv_rule(spec, "phi_a", 1, 1e-5).frequencies == tuple(range(1, 12))  # last layer
     assert ps.cv_rule(spec, "k", 1, 1e-5).frequencies == tuple(range(1, 20, 2))
     assert len(ps.cv_rule(spec, "k", 0, 1e-5).frequencies) == 46  # {n^2 - m^2}, n < 11
-    enc = {f: ps.encoding_rule(spec, f, 1e-5) for f in ps.FEATURES}
+    enc = {f: ps.encoding_rule(spec, f, 1e-5) for f in FEATURES}
     assert enc["phi_s"].frequencies == tuple(range(1, 6))  # S on the vacuum: n/2 <= 5
     assert enc["phi_d"].frequencies == tuple(range(1, 21))  # D on a squeezed vacuum
     assert not enc["r_s"].exact and enc["r_s"].kind == "squeezing"
@@ -107,8 +116,8 @@ def _weighted(batch: int, modes: int = 2) -> jax.Array:
 def _grads(spec, enc, cv, w):
     """(autodiff, parameter-shift) gradients of sum(w * <x>) w.r.t. (enc, cv), and the
     compiled scalar function for slices."""
-    layer = ps.quantum_layer(spec, ps.resolve_shift(spec, None))
-    f_ad = jax.jit(lambda e, c: jnp.sum(w * ps.circuit_outputs(spec, e, c)[0]))
+    layer = ps.parameter_shift_layer(spec, ps.resolve_shift(spec, None))
+    f_ad = jax.jit(lambda e, c: jnp.sum(w * quantum_layer(spec, e, c)[0]))
     g_ad = jax.jit(jax.grad(f_ad, argnums=(0, 1)))(enc, cv)
     g_ps = jax.jit(jax.grad(lambda e, c: jnp.sum(w * layer(e, c)[0]), argnums=(0, 1)))(enc, cv)
     return g_ad, g_ps, f_ad
@@ -119,7 +128,7 @@ def _check_exact_and_fallback(g_ad, g_ps):
     for name in EXACT_CV:
         assert float(jnp.max(jnp.abs(gc_ad[name]))) > 1e-3, name  # a gradient worth testing
         np.testing.assert_allclose(gc_ps[name], gc_ad[name], rtol=0, atol=1e-10, err_msg=name)
-    for i, feat in enumerate(ps.FEATURES):  # per sample and mode
+    for i, feat in enumerate(FEATURES):  # per sample and mode
         tol = 1e-10 if feat in EXACT_ENC else 1e-8
         np.testing.assert_allclose(ge_ps[..., i], ge_ad[..., i], rtol=0, atol=tol, err_msg=feat)
     for name in ("r", "a"):  # fallback: central difference, s = 1e-5
@@ -157,7 +166,7 @@ def test_gradients_match_autodiff_cutoff5(x64):
             probe[1][name][0, 0] = 1.0
             freqs = ps.cv_rule(spec, name, 0, 1e-5).frequencies
         else:
-            probe[0][:, 0, ps.FEATURES.index(name)] = 1.0
+            probe[0][:, 0, FEATURES.index(name)] = 1.0
             freqs = ps.encoding_rule(spec, name, 1e-5).frequencies
         mask = np.asarray(ravel_pytree(probe)[0]) > 0
         base = np.asarray(flat).copy()

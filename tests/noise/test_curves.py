@@ -23,8 +23,9 @@ from hybridcv.noise import (
     robustness_curve,
     sigma_tree,
 )
+from hybridcv.records import tree_from_lists
 from hybridcv.train.loop import TrainConfig
-from hybridcv.train.run import paper_data, train_records, tree_from_lists
+from hybridcv.train.run import paper_data, train_records
 
 A_MAX = 0.3
 HYBRID = HybridSpec(2, 1, cutoff=5, a_max=A_MAX)

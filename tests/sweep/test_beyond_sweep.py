@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from hybridcv.cli.main import main
-from hybridcv.sweep.store import load_records
+from hybridcv.records import load_records
 from hybridcv.sweep.study import study_from_dict
 
 BASE = {"name": "b", "train": {"epochs": 1},

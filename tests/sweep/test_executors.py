@@ -20,9 +20,9 @@ import pandas as pd
 import pytest
 
 from hybridcv.cli.main import main
+from hybridcv.records import RUNS_DIR, record_run_id
 from hybridcv.sweep.executors import read_manifest, run_study, write_manifest
 from hybridcv.sweep.results import collect_table, study_status
-from hybridcv.sweep.store import RUNS_DIR, record_run_id
 from hybridcv.sweep.study import load_study
 from hybridcv.sweep.worker import default_compile_cache, error_path
 

@@ -7,8 +7,8 @@ from pathlib import Path
 import pytest
 
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
+from hybridcv.records import run_id
 from hybridcv.sweep.executors import parse_shard, shard_tasks
-from hybridcv.sweep.store import run_id
 from hybridcv.sweep.study import load_study, packaged_studies, study_from_dict
 from hybridcv.train.loop import TrainConfig
 

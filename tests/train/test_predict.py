@@ -6,11 +6,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.models.lossy import make_forward
 from hybridcv.models.network import forward, init_params
 from hybridcv.models.spec import HybridSpec
+from hybridcv.records import tree_to_lists
+from hybridcv.train.options import RunOptions
 from hybridcv.train.predict import predict_probs
-from hybridcv.train.run import tree_to_lists
 
 A_MAX = 0.3
 SPEC = HybridSpec(2, 1, 5, a_max=A_MAX)
@@ -35,7 +35,7 @@ def test_lossy_record_predicts_with_its_loss_and_shots():
     x = np.asarray(jax.random.uniform(jax.random.PRNGKey(0), (5, 8)))
     rec, params = _record({"detector_efficiency": 0.5, "shots": 10, "train_noise_bits": 4.0})
     key = jax.random.PRNGKey(9)
-    fwd = make_forward(SPEC, A_MAX, detector_efficiency=0.5, shots=10)
+    fwd = RunOptions(detector_efficiency=0.5, shots=10).forward(SPEC, A_MAX)
     want = np.asarray(fwd(params, jnp.asarray(x), key).probs)
     got = predict_probs(rec, x, key=key)
     np.testing.assert_allclose(got, want, atol=1e-6)

@@ -42,8 +42,8 @@ def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 1
     if gradient:
         p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
                        help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
-                            "hardware-compatible shift rules; much slower in simulation; a "
-                            "classical network has no quantum layer and trains by backprop)")
+                            "hardware-compatible shift rules; much slower in simulation; hybrid "
+                            "networks only: beside them a classical one trains by backprop)")
 
 
 def spec_from_args(args: argparse.Namespace, kind: str | None = None):

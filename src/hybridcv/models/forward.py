@@ -37,10 +37,9 @@ def make_forward(spec: Spec, a_max: float | None, loss: LossModel | None = None,
                  method: str = "auto") -> ForwardFn:
     """The forward function of ``spec`` under ``loss`` (None: ideal) with ``gradient``.
 
-    ``gradient`` concerns the quantum layer only: a classical network has none and always
-    trains by backpropagation. ``ValueError`` for a lossy classical network (no photons), a
-    hybrid one without a resolved ``a_max``, parameter shift combined with loss or shots (the
-    shift rules are for the ideal circuit), or an unknown gradient or method.
+    ``ValueError`` for a lossy or parameter-shift classical network (no photons, no quantum
+    layer), a hybrid one without a resolved ``a_max``, parameter shift combined with loss or
+    shots (the shift rules are for the ideal circuit), or an unknown gradient or method.
     """
     loss = IDEAL if loss is None else loss
     if gradient not in GRADIENTS:
@@ -51,6 +50,9 @@ def make_forward(spec: Spec, a_max: float | None, loss: LossModel | None = None,
         if not loss.ideal:
             raise ValueError("--loss, --detector-efficiency and --shots apply to hybrid "
                              f"networks only, not to a {spec.kind} network")
+        if gradient != "autodiff":
+            raise ValueError(f"gradient {gradient!r} needs a hybrid spec (a {spec.kind} "
+                             "network has no quantum layer)")
         return lambda p, x, key: plain_forward(spec, p, x)
     if a_max is None:
         raise ValueError("a hybrid network needs a resolved a_max (see resolve_a_max)")

@@ -204,6 +204,10 @@ class Study:
     #: train_noise_bits); they enter the records' options and run ids
     beyond: RunOptions = field(default_factory=RunOptions)
 
+    def train_config(self, kind: str) -> TrainConfig:
+        """The training settings of a network of ``kind`` (:meth:`TrainConfig.for_kind`)."""
+        return self.train.for_kind(kind)
+
     def run_options(self, kind: str) -> RunOptions:
         """The run options of a network of ``kind`` in this study (a classical network keeps only
         the weight noise)."""
@@ -223,10 +227,10 @@ class Study:
 
     def tasks(self) -> list[Task]:
         """Every task, in file order (sizes as listed, then seed chunks in order)."""
-        train = self.train.to_dict()
         out = []
         for size in self.sizes:
             spec = size.spec().to_dict()
+            train = self.train_config(size.kind).to_dict()
             for i in range(0, len(size.seeds), size.chunk_size):
                 chunk = size.seeds[i:i + size.chunk_size]
                 tid = f"{size.label}-s{chunk[0]}" + (f"-{chunk[-1]}" if len(chunk) > 1 else "")
@@ -430,10 +434,16 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
 
 def _check_gradient(where: str, train: TrainConfig, sizes: Iterable[Size],
                     beyond: RunOptions) -> None:
-    """Parameter-shift rules are for the ideal circuit: no loss, detector efficiency or shots on
-    a hybrid network trained with them."""
-    if (train.gradient == "parameter_shift" and beyond.physical
-            and any(s.kind == "hybrid" for s in sizes)):
+    """Parameter-shift rules are for the ideal circuit of a hybrid network: no loss, detector
+    efficiency or shots with them, and a study of classical networks only cannot ask for
+    them (in a mixed study the classical networks train by backpropagation)."""
+    if train.gradient != "parameter_shift":
+        return
+    kinds = {s.kind for s in sizes}
+    if "hybrid" not in kinds:
+        raise _fail(where, "'parameter_shift' needs a hybrid spec (a classical network has no "
+                           "quantum layer)")
+    if beyond.physical:
         raise _fail(where, "'parameter_shift' needs the ideal circuit: no loss, "
                            "detector_efficiency or shots")
 

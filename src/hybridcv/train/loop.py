@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import Any, NamedTuple
 
 import jax
@@ -68,6 +68,12 @@ class TrainConfig:
         if d["gradient"] == "autodiff":  # the default stays out: existing run ids are unchanged
             del d["gradient"]
         return d
+
+    def for_kind(self, kind: str) -> TrainConfig:
+        """The settings that apply to a network of ``kind``: the gradient method concerns the
+        quantum layer, so a classical network trains by backpropagation (and keeps the run id
+        of a plain run) whatever a study's ``gradient`` says."""
+        return self if kind == "hybrid" else replace(self, gradient="autodiff")
 
 
 class Data(NamedTuple):
