@@ -41,7 +41,7 @@ RECORD_VERSION = 2
 READABLE_VERSIONS = (1, 2)
 RUNS_DIR = "runs"
 #: keys every record has (any version); reading a file without them is an error naming it
-REQUIRED_KEYS = ("spec", "train_config", "seed", "metrics")
+REQUIRED_KEYS = ("spec", "metrics")
 #: libraries whose versions a record keeps
 VERSIONED_PACKAGES = ("hybridcv", "jax", "jaxlib", "optax", "numpy", "scikit-learn")
 

@@ -132,12 +132,12 @@ def test_hybrid_32_bits_and_half_a_bit(data, hybrid_params):
 def test_lossy_finite_shot_record_is_evaluated_as_trained(data, hybrid_params):
     """A record's loss and shot options define the network under noise (weight noise of
     noise-aware training does not: it is a training device)."""
-    from hybridcv.models.lossy import forward_for
+    from hybridcv.train.options import RunOptions
 
     opts = {"detector_efficiency": 0.2, "shots": 3, "train_noise_bits": 5.0}
     c = robustness_curve(jax.random.PRNGKey(1), HYBRID, hybrid_params, data, bits=[0.5, 32.0],
                          draws=3, a_max=A_MAX, options=opts)
-    fwd = forward_for(HYBRID, A_MAX, opts)
+    fwd = RunOptions.from_record(opts).inference().forward(HYBRID, A_MAX)
     x = jnp.concatenate([data.x_train, data.x_val])
     probs = fwd(hybrid_params, x, jax.random.PRNGKey(0)).probs[data.x_train.shape[0]:]
     want = float(jnp.mean(jnp.argmax(probs, -1) == data.y_val))

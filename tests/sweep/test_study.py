@@ -32,12 +32,26 @@ seeds = 3
 
 
 # ---- the shipped studies -----------------------------------------------------------------------
-@pytest.mark.parametrize("name", sorted(p.stem for p in (ROOT / "configs").glob("*.toml")))
-def test_packaged_copies_are_the_repo_configs(name):
-    """One source of truth: src/hybridcv/configs/*.toml are byte copies of configs/*.toml."""
-    root = ROOT / "configs" / f"{name}.toml"
-    assert packaged_studies()[name].read_text() == root.read_text()
-    assert load_study(name) == load_study(root)
+PACKAGED = ("compare", "cutoff-study", "paper", "paper-subset", "question-316", "smoke")
+
+
+def test_packaged_studies_are_the_one_copy():
+    """The studies live once, in the package (src/hybridcv/configs); each loads by name."""
+    assert sorted(packaged_studies()) == list(PACKAGED)
+    assert not (ROOT / "configs").exists()
+    for name in PACKAGED:
+        src = ROOT / "src" / "hybridcv" / "configs" / f"{name}.toml"
+        assert load_study(name) == load_study(src)
+
+
+def test_compare_and_cutoff_studies():
+    """The small studies behind ``hybridcv compare`` and ``hybridcv cutoff-study``."""
+    cmp = load_study("compare")
+    assert [(s.label, s.n_params, len(s.seeds), s.chunk_size) for s in cmp.sizes] == [
+        ("hybrid-M2-L1-c11", 120, 10, 10), ("classical-M2-L1", 124, 10, 10)]
+    cut = load_study("cutoff-study")
+    assert [s.cutoff for s in cut.sizes] == list(range(3, 12))
+    assert {len(s.seeds) for s in cut.sizes} == {3} and cut.train.epochs == 200
 
 
 def test_question_316_study():
@@ -191,7 +205,8 @@ def test_validation_errors_name_the_key(tmp_path, text, message):
 
 
 def test_missing_file_lists_packaged_studies():
-    listed = r"not found \(packaged studies: paper, paper-subset, question-316, smoke\)"
+    listed = (r"not found \(packaged studies: compare, cutoff-study, paper, paper-subset, "
+              r"question-316, smoke\)")
     with pytest.raises(FileNotFoundError, match=listed):
         load_study("no-such-study")
 
