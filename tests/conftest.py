@@ -26,6 +26,39 @@ def load_reference(name: str) -> dict:
         return json.load(f)
 
 
+def _golden() -> dict:
+    with open(data_file("golden_metrics.json"), encoding="utf-8") as f:
+        return json.load(f)["runs"]
+
+
+def assert_golden(records: list[dict], expect: int | None = None) -> int:
+    """Every record whose run id is in ``tests/data/golden_metrics.json`` (runs trained before the
+    redesign of issue 12) has the golden per-epoch metrics and final parameters; returns how many
+    were checked (``expect``: how many must be)."""
+    import numpy as np
+
+    golden = _golden()
+    checked = 0
+    for rec in records:
+        want = golden.get(rec["run_id"])
+        if want is None:
+            continue
+        assert rec["spec"] == want["spec"] and rec["seed"] == want["seed"]
+        assert rec.get("options", {}) == want["options"] and rec["a_max"] == want["a_max"]
+        for key, values in want["metrics"].items():
+            np.testing.assert_allclose(rec["metrics"][key], values, rtol=1e-5, atol=1e-6,
+                                       err_msg=f"{rec['run_id']} {key}")
+        got = jax.tree_util.tree_leaves(rec["params"])
+        ref = jax.tree_util.tree_leaves(want["params"])
+        assert len(got) == len(ref)
+        for a, b in zip(got, ref, strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-6, err_msg=rec["run_id"])
+        checked += 1
+    if expect is not None:
+        assert checked == expect, f"{checked} of the records are golden runs, expected {expect}"
+    return checked
+
+
 @pytest.fixture(scope="session")
 def pure_cases() -> list[dict]:
     return load_reference("sf_fock_cases.json")["cases"]

@@ -7,6 +7,7 @@ import csv
 
 import pytest
 
+from conftest import assert_golden
 from hybridcv.cli.common import options_from_args
 from hybridcv.cli.cutoff_cmd import parse_cutoffs
 from hybridcv.cli.main import main
@@ -39,6 +40,7 @@ def test_compare_flags_apply_loss_to_a_and_noise_to_both(tmp_path):
                                          "train_noise_bits": 5.0}
     assert recs["classical"]["options"] == {"train_noise_bits": 5.0}
     assert recs["hybrid"]["a_max"] == 0.14
+    assert_golden(list(recs.values()), expect=2)
 
 
 def test_options_from_args_builds_run_options():

@@ -7,6 +7,7 @@ import os
 
 import pytest
 
+from conftest import assert_golden
 from hybridcv.cli.main import main
 from hybridcv.records import load_records
 
@@ -28,6 +29,7 @@ def test_train_writes_records_and_figures(tmp_path, capsys):
         assert {"device", "versions", "wall_time_s", "params", "min_trace"} <= set(r)
     assert (out / "accuracy_curves.png").exists() and (out / "activations.svg").exists()
     assert "69 parameters" in capsys.readouterr().out
+    assert_golden(recs, expect=2)
 
 
 def test_compare_small(tmp_path, capsys):
@@ -90,3 +92,4 @@ def test_train_with_parameter_shift_gradient(tmp_path):
     assert code == 0
     (rec,) = load_records(out)
     assert rec["train_config"]["gradient"] == "parameter_shift"
+    assert_golden([rec], expect=1)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import pytest
 
+from conftest import assert_golden
 from hybridcv.cli.main import main
 from hybridcv.records import load_records
 from hybridcv.sweep.study import study_from_dict
@@ -44,3 +45,4 @@ def test_sweep_run_with_loss_flag_writes_options(tmp_path, monkeypatch):
                  "--no-compile-cache"]) == 0
     (rec,) = load_records(out)
     assert rec["options"] == {"loss": 0.7}
+    assert_golden([rec], expect=1)

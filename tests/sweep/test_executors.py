@@ -19,8 +19,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from conftest import assert_golden
 from hybridcv.cli.main import main
-from hybridcv.records import RUNS_DIR, record_run_id
+from hybridcv.records import RUNS_DIR, load_records, record_run_id
 from hybridcv.sweep.executors import read_manifest, run_study, write_manifest
 from hybridcv.sweep.results import collect_table, study_status
 from hybridcv.sweep.study import load_study
@@ -86,6 +87,8 @@ def test_inprocess_run_writes_store_and_table(reference):
         assert record_run_id(rec) == rec_path.stem == rec["run_id"]
         assert rec["task_id"] in {t.task_id for t in SMOKE.tasks()}
         assert len(rec["metrics"]["val_acc"]) == 4  # untrained + 3 epochs
+    # the same seeds give the same records as before the redesign (issue 12)
+    assert_golden(load_records(out), expect=6)
 
 
 def test_rerun_skips_finished_runs(reference, capsys):

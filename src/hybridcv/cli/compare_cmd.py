@@ -68,7 +68,8 @@ def run(args: argparse.Namespace) -> int:
     seeds = seeds_from_args(args)
     options = options_from_args(args)
     out = ensure_writable_dir(args.out)
-    study = configure("compare", output=out, seeds=seeds, train=train_settings(args),
+    study = configure("compare", packaged_only=True, output=out, seeds=seeds,
+                      train=train_settings(args),
                       hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max},
                       beyond=options.to_record())
     result = run_study_args(study, args, progress=not args.quiet, force=True)

@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
     seeds = seeds_from_args(args)
     options = options_from_args(args)
     out = ensure_writable_dir(args.out)
-    study = configure("cutoff-study", output=out, seeds=seeds, train=train_settings(args),
+    study = configure("cutoff-study", packaged_only=True, output=out, seeds=seeds,
+                      train=train_settings(args),
                       hybrid={"cutoffs": cutoffs}, beyond=options.to_record())
     result = run_study_args(study, args, progress=not args.quiet, force=True)
     if not result.ok:

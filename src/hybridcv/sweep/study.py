@@ -459,16 +459,18 @@ def packaged_studies() -> dict[str, Any]:
     return {e.name[:-5]: e for e in entries if e.name.endswith(".toml")}
 
 
-def resolve_study_path(source: str | Path) -> tuple[str, str, str]:
+def resolve_study_path(source: str | Path, packaged_only: bool = False) -> tuple[str, str, str]:
     """``(display name, TOML text, default study name)`` of a file path or a packaged name.
 
-    A path that exists wins; otherwise ``paper``/``paper.toml`` names a packaged study.
+    A path that exists wins (unless ``packaged_only``); otherwise ``paper``/``paper.toml`` names
+    a packaged study.
     """
     p = Path(source)
-    if p.is_file():
-        return str(p), p.read_text(encoding="utf-8"), p.stem
-    if p.is_dir():
-        raise FileNotFoundError(f"study file {str(source)!r} is a directory")
+    if not packaged_only:
+        if p.is_file():
+            return str(p), p.read_text(encoding="utf-8"), p.stem
+        if p.is_dir():
+            raise FileNotFoundError(f"study file {str(source)!r} is a directory")
     packaged = packaged_studies()
     name = str(source)[:-5] if str(source).endswith(".toml") else str(source)
     if "/" not in name and name in packaged:
@@ -477,9 +479,11 @@ def resolve_study_path(source: str | Path) -> tuple[str, str, str]:
     raise FileNotFoundError(f"study file {str(source)!r} not found (packaged studies: {names})")
 
 
-def read_study_table(source: str | Path) -> tuple[dict[str, Any], str, str]:
-    """``(TOML table, display name, default study name)`` of a study file or packaged study."""
-    where, text, stem = resolve_study_path(source)
+def read_study_table(source: str | Path, packaged_only: bool = False
+                     ) -> tuple[dict[str, Any], str, str]:
+    """``(TOML table, display name, default study name)`` of a study file or packaged study
+    (only a packaged one with ``packaged_only``)."""
+    where, text, stem = resolve_study_path(source, packaged_only)
     try:
         return tomllib.loads(text), where, stem
     except tomllib.TOMLDecodeError as exc:
@@ -492,7 +496,8 @@ def load_study(source: str | Path) -> Study:
     return study_from_dict(data, source=where, default_name=stem)
 
 
-def configure(source: str | Path, *, output: str | Path | None = None,
+def configure(source: str | Path, *, packaged_only: bool = False,
+              output: str | Path | None = None,
               seeds: Iterable[int] | None = None, train: Mapping[str, Any] | None = None,
               hybrid: Mapping[str, Any] | None = None,
               beyond: Mapping[str, Any] | None = None) -> Study:
@@ -500,8 +505,8 @@ def configure(source: str | Path, *, output: str | Path | None = None,
     ``seeds`` for every group (each size then trains as one ensemble), ``train`` keys,
     ``hybrid`` keys of the hybrid groups (``cutoffs``, ``a_max``, ...; ``None`` values
     ignored), ``beyond`` settings merged in (``None`` values ignored) and the ``output``
-    folder."""
-    data, where, stem = read_study_table(source)
+    folder. ``packaged_only``: ``source`` names a packaged study, never a file."""
+    data, where, stem = read_study_table(source, packaged_only)
     data = dict(data)
     groups = [dict(g) for g in data.get("group", [])]
     if seeds is not None:

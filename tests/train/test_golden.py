@@ -1,0 +1,22 @@
+"""The same seeds give the same records as before the redesign of issue 12: a two-layer lossy
+network with a finite-shot readout and noise-aware training, through the one training driver.
+(The other golden runs are checked where the suite trains them anyway; tests/data/
+golden_metrics.md lists them.)"""
+
+from __future__ import annotations
+
+from conftest import assert_golden
+from hybridcv.models.spec import HybridSpec
+from hybridcv.records import RECORD_VERSION
+from hybridcv.sweep.worker import train_task
+from hybridcv.train.loop import TrainConfig
+from hybridcv.train.options import RunOptions
+
+
+def test_lossy_two_layer_shots_and_weight_noise_match_golden():
+    spec = HybridSpec(1, 2, cutoff=3, a_max=0.2)
+    options = RunOptions(loss=0.8, shots=10, train_noise_bits=7)
+    (rec,) = train_task(spec, TrainConfig(epochs=1), [0], options)
+    assert rec["record_version"] == RECORD_VERSION == 2
+    assert rec["options"] == {"loss": 0.8, "shots": 10, "train_noise_bits": 7.0}
+    assert assert_golden([rec], expect=1) == 1
