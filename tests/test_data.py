@@ -1,4 +1,4 @@
-"""Tests for hybridcv.data: the paper-spec §1 dataset and the §7 SVM baseline."""
+"""Tests for hybridcv.data: the docs/method.md §1 dataset and the §7 SVM baseline."""
 
 from __future__ import annotations
 

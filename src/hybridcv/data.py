@@ -1,6 +1,6 @@
 """Synthetic four-class dataset and the linear-SVM baseline.
 
-The dataset is rebuilt exactly as in paper-spec §1 (the authors'
+The dataset is rebuilt exactly as in docs/method.md §1 (the authors'
 ``generate_synthetic_dataset_easy``): ``make_classification`` with 1000 samples, 8 informative
 features, 4 classes, 3 clusters per class, ``class_sep=3.0``, ``flip_y=0.02`` and
 ``random_state=17``; a ``MinMaxScaler`` fitted on all 1000 samples *before* the split; then a
@@ -37,32 +37,32 @@ __all__ = [
 ]
 
 N_FEATURES: int = 8
-"""Number of input features (paper-spec §1)."""
+"""Number of input features (docs/method.md §1)."""
 
 N_CLASSES: int = 4
-"""Number of classes (paper-spec §1)."""
+"""Number of classes (docs/method.md §1)."""
 
 N_SAMPLES: int = 1000
-"""Total number of samples before the split (paper-spec §1)."""
+"""Total number of samples before the split (docs/method.md §1)."""
 
 TRAIN_SIZE: float = 0.7
-"""Training fraction of the stratified split: 700 train / 300 validation (paper-spec §1)."""
+"""Training fraction of the stratified split: 700 train / 300 validation (docs/method.md §1)."""
 
 RANDOM_STATE: int = 17
-"""Random state of both ``make_classification`` and the split (paper-spec §1, A16)."""
+"""Random state of both ``make_classification`` and the split (docs/method.md §1, A16)."""
 
 WELL_TRAINED_THRESHOLD: float = 0.72
 """Max validation accuracy above which a network counts as well trained: the paper's linear-SVM
-score, kept fixed for comparability even though it recomputes to ~0.74 (paper-spec §7, A15)."""
+score, kept fixed for comparability even though it recomputes to ~0.74 (docs/method.md §7, A15)."""
 
 FAILED_THRESHOLD: float = 0.30
 """Max validation accuracy at or below which a network counts as failed; between this and
-:data:`WELL_TRAINED_THRESHOLD` it is poorly trained (paper-spec A12)."""
+:data:`WELL_TRAINED_THRESHOLD` it is poorly trained (docs/method.md A12)."""
 
 
 @dataclass(frozen=True)
 class Dataset:
-    """The scaled synthetic dataset and its stratified train/validation split (paper-spec §1).
+    """The scaled synthetic dataset and its stratified train/validation split (docs/method.md §1).
 
     Attributes:
         x_train: ``(700, 8)`` float32 features, each in [0, 1].
@@ -89,7 +89,7 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 @functools.lru_cache(maxsize=1)
 def load_dataset() -> Dataset:
-    """Build the paper's synthetic dataset exactly as paper-spec §1 describes.
+    """Build the paper's synthetic dataset exactly as docs/method.md §1 describes.
 
     The result is deterministic and cached; its arrays are read-only (copy them before mutating).
 
@@ -131,7 +131,7 @@ def load_dataset() -> Dataset:
 
 
 def one_hot(y: np.ndarray, n_classes: int = N_CLASSES) -> np.ndarray:
-    """One-hot encode integer labels (the ``to_categorical`` step of paper-spec §1).
+    """One-hot encode integer labels (the ``to_categorical`` step of docs/method.md §1).
 
     Args:
         y: Integer labels of any shape, each in ``[0, n_classes)``.
@@ -160,7 +160,7 @@ def _svm_scores() -> tuple[float, float]:
 
 
 def svm_baseline() -> dict[str, float]:
-    """Fit the paper's linear-SVM baseline (paper-spec §7, the authors' ``linear_fitting.py``).
+    """Fit the paper's linear-SVM baseline (docs/method.md §7, the authors' ``linear_fitting.py``).
 
     ``LinearSVC(C=1, random_state=17)`` is fit on the 700 training samples of :func:`load_dataset`
     (integer labels, the ``argmax`` of the one-hot ones). The paper reports 0.72; scikit-learn

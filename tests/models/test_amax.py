@@ -1,4 +1,4 @@
-"""The a_max trace-threshold search (paper-spec §5)."""
+"""The a_max trace-threshold search (docs/method.md §5)."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ def test_initial_guesses_match_the_authors_code():
 def test_search_is_deterministic_and_cached(tmp_path, monkeypatch):
     monkeypatch.setenv("HYBRIDCV_CACHE_DIR", str(tmp_path))
     a = find_a_max(2, 1, 5, seed=0)
-    # paper-spec §5 sanity band for M=2, L=1, cutoff 5: 0.22-0.23; the search moves in
+    # docs/method.md §5 sanity band for M=2, L=1, cutoff 5: 0.22-0.23; the search moves in
     # steps of guess/200 = 0.0057 from 1.14
     assert 0.21 < a < 0.24
     assert abs((1.14 - a) / (1.14 / 200) - round((1.14 - a) / (1.14 / 200))) < 1e-3

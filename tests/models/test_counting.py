@@ -1,4 +1,4 @@
-"""Tests for hybridcv.models.counting against the size tables of paper-spec §2.8 and §3."""
+"""Tests for hybridcv.models.counting against the size tables of docs/method.md §2.8 and §3."""
 
 from __future__ import annotations
 
@@ -13,14 +13,14 @@ from hybridcv.models.counting import (
     hybrid_parameter_count,
 )
 
-# paper-spec §2.8: hybrid sizes, rows M = 2..4, columns L = 1..5.
+# docs/method.md §2.8: hybrid sizes, rows M = 2..4, columns L = 1..5.
 HYBRID_TABLE: dict[int, list[int]] = {
     2: [120, 138, 156, 174, 192],
     3: [184, 217, 250, 283, 316],
     4: [252, 304, 356, 408, 460],
 }
 
-# paper-spec §3: classical sizes, rows M = 1..5, columns L = 1..5.
+# docs/method.md §3: classical sizes, rows M = 1..5, columns L = 1..5.
 CLASSICAL_TABLE: dict[int, list[int]] = {
     1: [69, 75, 81, 87, 93],
     2: [124, 151, 171, 181, 193],

@@ -6,7 +6,7 @@
 * ``overall.csv`` and ``matched.csv`` -- per kind over all sizes, and hybrid vs matched classical;
 * ``fig1d``, ``fig3a``, ``fig3b``, ``fig3c`` as PNG and SVG;
 * ``report.html`` -- self-contained (figures embedded as base64 PNG), with the paper's numbers
-  (paper-spec §9) beside the study's.
+  (docs/method.md §9) beside the study's.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from hybridcv.analysis.study_figures import all_figures
 
 __all__ = ["PAPER", "write_report"]
 
-#: The paper's headline numbers (paper-spec §9), shown beside the study's.
+#: The paper's headline numbers (docs/method.md §9), shown beside the study's.
 PAPER = {
     "share_well_trained": {"hybrid": 0.959, "classical": 0.763},
     "network_a": "hybrid 120 params: 0.85 ± 0.01 (later 0.85 ± 0.03); 6.9 % below 0.72, "

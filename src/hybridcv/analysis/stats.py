@@ -1,4 +1,4 @@
-"""Training-outcome statistics over a table of runs (paper-spec §9, A12, A14).
+"""Training-outcome statistics over a table of runs (docs/method.md §9, A12, A14).
 
 Each network is judged by its **maximum validation accuracy over the epochs** (the statistic of the
 paper's Fig. 3 violins, A14; pass ``metric="final_val_acc"`` for the final one):

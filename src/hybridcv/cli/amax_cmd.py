@@ -1,4 +1,4 @@
-"""``hybridcv amax``: the a_max trace-threshold search (paper-spec §5), cached on disk."""
+"""``hybridcv amax``: the a_max trace-threshold search (docs/method.md §5), cached on disk."""
 
 from __future__ import annotations
 

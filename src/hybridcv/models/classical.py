@@ -1,4 +1,4 @@
-"""The parameter-matched classical network (paper-spec §3).
+"""The parameter-matched classical network (docs/method.md §3).
 
 Widths ``8 -> 5M -> h0 -> ... -> 4`` from the authors' layer-matching rule; every layer's kernel
 and bias clipped to [-1, 1]; ReLU on the hidden layers (and on the input layer unless

@@ -1,13 +1,14 @@
 """Parameter counts of the hybrid CV network and of its size-matched classical network.
 
-Hybrid model (paper-spec §2.8): an input ``Dense(5M)`` encoding layer, ``L`` CV layers of
+Hybrid model (docs/method.md §2.8): an input ``Dense(5M)`` encoding layer, ``L`` CV layers of
 ``2M(M-1) + 7M`` parameters each (the paper's printed ``M(M-1)`` is a typo, A1), and an output
 ``Dense(n_out)`` on the ``M`` quadrature expectations::
 
     P_hybrid = 5M(n_in + 1) + L * (2M(M-1) + 7M) + n_out * (M + 1)
 
-Classical model (paper-spec §3, A20): the layer widths produced by the authors' layer-matching code
-(``utilities.get_equivalent_classical_layer_size`` and ``quantum_base_kerr.Net``), quirk included.
+Classical model (docs/method.md §3, A20): the layer widths produced by the authors'
+layer-matching code (``utilities.get_equivalent_classical_layer_size`` and
+``quantum_base_kerr.Net``), quirk included.
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ def _ceil_div(a: int, b: int) -> int:
 
 
 def cv_layer_parameter_count(modes: int) -> int:
-    """Number of parameters in one CV layer: ``2M(M-1) + 7M`` (paper-spec §2.3, §2.8).
+    """Number of parameters in one CV layer: ``2M(M-1) + 7M`` (docs/method.md §2.3, §2.8).
 
     Two interferometers with ``M(M-1)/2`` beamsplitters (θ, φ each) and ``M`` rotations each, plus
     ``M`` squeezers (r, φ), ``M`` displacements (a, φ) and ``M`` Kerr gates.
@@ -46,7 +47,7 @@ def cv_layer_parameter_count(modes: int) -> int:
 
 
 def hybrid_parameter_count(modes: int, layers: int, n_in: int = 8, n_out: int = 4) -> int:
-    """Total parameters of the hybrid network (paper-spec §2.8).
+    """Total parameters of the hybrid network (docs/method.md §2.8).
 
     ``5M(n_in + 1) + L * (2M(M-1) + 7M) + n_out * (M + 1)``; e.g. 120 for ``M=2, L=1``.
 
@@ -62,7 +63,7 @@ def hybrid_parameter_count(modes: int, layers: int, n_in: int = 8, n_out: int = 
 
 
 def equivalent_classical_layer_size(modes: int, n_in: int, n_out: int) -> int:
-    """Width of a dense layer matched to one CV layer (paper-spec §3, the authors' code).
+    """Width of a dense layer matched to one CV layer (docs/method.md §3, the authors' code).
 
     ``ceil((q + M * n_out) / (n_in + n_out + 1))`` with ``q = 7M + 2M(M-1)``. The formula is copied
     verbatim from ``utilities.get_equivalent_classical_layer_size``; ``n_in``/``n_out`` are the
@@ -80,7 +81,7 @@ def equivalent_classical_layer_size(modes: int, n_in: int, n_out: int) -> int:
 
 
 def classical_widths(modes: int, layers: int, n_in: int = 8, n_out: int = 4) -> tuple[int, ...]:
-    """All layer widths, input to output, of the size-matched classical network (paper-spec §3).
+    """All layer widths, input to output, of the size-matched classical network (docs/method.md §3).
 
     With ``eq = equivalent_classical_layer_size``, the network is ``n_in -> 5M`` (the input Dense
     layer, as in the hybrid net) followed by ``L`` hidden layers and ``Dense(n_out)``:
@@ -122,7 +123,8 @@ def classical_widths(modes: int, layers: int, n_in: int = 8, n_out: int = 4) -> 
 def classical_parameter_count(modes: int, layers: int, n_in: int = 8, n_out: int = 4) -> int:
     """Total parameters (weights and biases) of the classical network of :func:`classical_widths`.
 
-    ``sum((w_in + 1) * w_out)`` over consecutive widths (paper-spec §3); e.g. 124 for ``M=2, L=1``.
+    ``sum((w_in + 1) * w_out)`` over consecutive widths (docs/method.md §3); e.g. 124 for
+    ``M=2, L=1``.
 
     Raises:
         TypeError: If an argument is not an int.

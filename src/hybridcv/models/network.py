@@ -41,7 +41,7 @@ def clip_params(params: dict) -> dict:
 
 
 def l1_amplitudes(params: dict) -> jax.Array:
-    """``sum |r| + sum |a|`` over the CV layers (paper-spec §2.6); 0 for classical nets."""
+    """``sum |r| + sum |a|`` over the CV layers (docs/method.md §2.6); 0 for classical nets."""
     cv = params.get("cv")
     if cv is None:
         return jnp.zeros(())

@@ -1,4 +1,4 @@
-"""Effective number of bits (ENOB) <-> Gaussian noise level (paper-spec §8, paper Eq. 2).
+"""Effective number of bits (ENOB) <-> Gaussian noise level (docs/method.md §8, paper Eq. 2).
 
 A weight that lives in a range ``R = w_max - w_min`` and is perturbed by additive Gaussian noise
 ``N(0, sigma^2)`` has an effective resolution of

@@ -1,4 +1,4 @@
-"""Perturbing a trained parameter pytree with independent Gaussian noise (paper-spec §8).
+"""Perturbing a trained parameter pytree with independent Gaussian noise (docs/method.md §8).
 
 ``perturb(key, params, sigmas) = params + sigmas * z`` with ``z ~ N(0, 1)`` drawn independently
 for every scalar weight (one flat draw from ``key``, cut into the leaves in pytree order).
