@@ -182,7 +182,7 @@ def main() -> None:
     args = ap.parse_args()
 
     os.environ["HYBRIDCV_CACHE_DIR"] = tempfile.mkdtemp(prefix="hybridcv-bench-")  # honest a_max
-    from hybridcv.sweep.study import load_study
+    from hybridcv.sweep.study_file import load_study
     from hybridcv.train.run import paper_data
 
     study = load_study(args.study)

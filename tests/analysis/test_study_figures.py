@@ -97,7 +97,7 @@ def test_report_cli_on_a_study_folder(tmp_path, monkeypatch, capsys):
     """A study folder made without training (fake records through the real executor)."""
     import hybridcv.train.run as run_mod
     from hybridcv.sweep.executors import run_study
-    from hybridcv.sweep.study import load_study
+    from hybridcv.sweep.study_file import load_study
 
     def fake(spec, config, seeds, **_):
         from hybridcv.records import record_run_id

@@ -8,7 +8,7 @@ import pytest
 from conftest import assert_golden
 from hybridcv.cli.main import main
 from hybridcv.records import load_records
-from hybridcv.sweep.study import study_from_dict
+from hybridcv.sweep.study_file import study_from_dict
 
 BASE = {"name": "b", "train": {"epochs": 1},
         "group": [{"kind": "hybrid", "modes": [1], "layers": [1], "cutoffs": [3], "seeds": 1,

@@ -24,7 +24,7 @@ from hybridcv.cli.main import main
 from hybridcv.records import RUNS_DIR, load_records, record_run_id
 from hybridcv.sweep.executors import read_manifest, run_study, write_manifest
 from hybridcv.sweep.results import collect_table, study_status
-from hybridcv.sweep.study import load_study
+from hybridcv.sweep.study_file import load_study
 from hybridcv.sweep.worker import default_compile_cache, error_path
 
 SMOKE = load_study("smoke")

@@ -9,7 +9,7 @@ import pytest
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 from hybridcv.records import run_id
 from hybridcv.sweep.executors import parse_shard, shard_tasks
-from hybridcv.sweep.study import load_study, packaged_studies, study_from_dict
+from hybridcv.sweep.study_file import load_study, packaged_studies, study_from_dict
 from hybridcv.train.loop import TrainConfig
 
 ROOT = Path(__file__).resolve().parents[2]

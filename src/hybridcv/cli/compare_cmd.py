@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     from hybridcv.analysis.compare import format_table, network_summary
     from hybridcv.data import svm_baseline
     from hybridcv.io import ensure_writable_dir, write_json_atomic
-    from hybridcv.sweep.study import configure
+    from hybridcv.sweep.study_file import configure
 
     seeds = seeds_from_args(args)
     options = options_from_args(args)

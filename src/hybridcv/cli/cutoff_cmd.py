@@ -92,7 +92,7 @@ def run(args: argparse.Namespace) -> int:
         write_csv,
     )
     from hybridcv.io import ensure_writable_dir
-    from hybridcv.sweep.study import configure
+    from hybridcv.sweep.study_file import configure
 
     cutoffs = parse_cutoffs(args.cutoffs)
     seeds = seeds_from_args(args)

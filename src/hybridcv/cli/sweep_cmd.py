@@ -130,7 +130,7 @@ def _study_dir(arg: str) -> Path:
     p = Path(arg)
     if p.is_dir() or "/" in arg or not arg:
         return p
-    from hybridcv.sweep.study import load_study
+    from hybridcv.sweep.study_file import load_study
 
     try:
         return load_study(arg).output
@@ -140,7 +140,7 @@ def _study_dir(arg: str) -> Path:
 
 def run_run(args: argparse.Namespace) -> int:
     from hybridcv.sweep.executors import parse_shard, shard_tasks
-    from hybridcv.sweep.study import load_study
+    from hybridcv.sweep.study_file import load_study
     from hybridcv.sweep.worker import missing
 
     study = load_study(args.study)

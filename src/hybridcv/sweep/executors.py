@@ -32,7 +32,8 @@ from hybridcv.io import ensure_writable_dir, read_json, write_json_atomic
 from hybridcv.sweep import dask_executor
 from hybridcv.sweep.dask_executor import MissingDependencyError, SlurmOptions
 from hybridcv.sweep.progress import ProgressBar, SweepResult
-from hybridcv.sweep.study import Study, Task, study_from_dict
+from hybridcv.sweep.study import Study, Task
+from hybridcv.sweep.study_file import study_from_dict
 from hybridcv.sweep.worker import (
     clear_file,
     enable_compile_cache,

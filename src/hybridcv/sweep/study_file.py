@@ -1,0 +1,292 @@
+"""Study files: the TOML schema of a study, its validation, the packaged studies, and adapting a
+packaged study to command-line settings (:func:`configure`, the small studies of ``hybridcv
+compare`` and ``hybridcv cutoff-study``).
+
+A study file (the packaged ``paper`` study, ``hybridcv/configs/paper.toml``, is the paper's
+study, docs/method.md §4 and A8)::
+
+    name = "paper"                  # [A-Za-z0-9_.-]+; default: the file's stem
+    description = "..."             # optional, free text
+    output = "studies/paper"        # default "studies/<name>"; relative to the working directory
+    chunk_size = 10                 # seeds per task (one vmapped ensemble); default 10
+
+    [train]                         # TrainConfig fields, all optional (paper defaults)
+    epochs = 200
+    batch_size = 32
+    learning_rate = 0.001
+    l1 = 0.01
+    adam_eps = 1e-7
+    gradient = "autodiff"           # or "parameter_shift" (hybrid groups only, no loss/shots)
+
+    [beyond]                        # RunOptions, all optional (default: the paper's network)
+    loss = 0.9                      # transmissivity after each CV layer (hybrid only)
+    detector_efficiency = 0.95      # homodyne efficiency (hybrid only)
+    shots = 100                     # N-shot readout (hybrid only)
+    train_noise_bits = 6            # noise-aware training (both kinds)
+
+    [[group]]                       # one or more groups; each is a grid modes x layers (x cutoffs)
+    kind = "hybrid"                 # "hybrid" or "classical"
+    modes = [2, 3]                  # an int or a list of ints >= 1
+    layers = [1, 2, 3, 4, 5]
+    cutoffs = [5, 8, 11]            # hybrid only (required there); ints >= 2
+    seeds = 10                      # n (seeds 0..n-1) or an explicit list of distinct ints >= 0
+    chunk_size = 10                 # optional per-group override
+    # hybrid spec options: a_max, encoding_order, amplitude_init, legacy_block_scaling, dtype
+    # classical spec options: input_activation
+
+Every (kind, modes, layers, cutoff) may appear in one group only. Loading validates everything
+and raises ``ValueError``/``TypeError`` naming the file, the key and the allowed values.
+"""
+
+from __future__ import annotations
+
+import re
+import tomllib
+from collections.abc import Iterable, Mapping
+from dataclasses import fields
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from hybridcv.models.vocab import KINDS
+from hybridcv.sweep.study import DEFAULT_CHUNK_SIZE, SPEC_OPTIONS, Size, Study, check_gradient
+from hybridcv.train.loop import TrainConfig
+from hybridcv.train.options import RunOptions
+
+__all__ = ["configure", "load_study", "packaged_studies", "read_study_table",
+           "resolve_study_path", "study_from_dict"]
+
+TOP_KEYS = ("name", "description", "output", "chunk_size", "train", "beyond", "group")
+GROUP_KEYS = ("kind", "modes", "layers", "cutoffs", "seeds", "chunk_size")
+TRAIN_KEYS = tuple(f.name for f in fields(TrainConfig))
+TRAIN_INTS = ("epochs", "batch_size")
+TRAIN_STRINGS = ("gradient",)
+_NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+
+
+# ---- validation ------------------------------------------------------------------------------
+def _fail(where: str, msg: str) -> ValueError:
+    return ValueError(f"{where}: {msg}")
+
+
+def _beyond(where: str, d: Any) -> RunOptions:
+    """Validate the ``[beyond]`` table (:class:`~hybridcv.train.options.RunOptions`): loss,
+    detector_efficiency (in [0, 1]), shots (int >= 1), train_noise_bits (> 0)."""
+    if not isinstance(d, Mapping):
+        raise _fail(where, f"expected a table, got {d!r}")
+    _check_keys(where, d, RunOptions.keys())
+    try:
+        return RunOptions.from_record(d)
+    except (TypeError, ValueError) as exc:
+        raise _fail(where, str(exc)) from exc
+
+
+def _check_keys(where: str, table: Mapping[str, Any], allowed: Iterable[str]) -> None:
+    allowed = tuple(allowed)
+    unknown = sorted(k for k in table if k not in allowed)
+    if unknown:
+        raise _fail(where, f"unknown key(s) {', '.join(map(repr, unknown))}; allowed: "
+                           f"{', '.join(allowed)}")
+
+
+def _is_int(v: Any) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _int_list(where: str, v: Any, minimum: int) -> tuple[int, ...]:
+    items = v if isinstance(v, list) else [v]
+    if not items or not all(_is_int(x) and x >= minimum for x in items):
+        raise _fail(where, f"expected an integer >= {minimum} or a non-empty list of them, "
+                           f"got {v!r}")
+    if len(set(items)) != len(items):
+        raise _fail(where, f"repeated values in {v!r}")
+    return tuple(items)
+
+
+def _seeds(where: str, v: Any) -> tuple[int, ...]:
+    if _is_int(v):
+        if v < 1:
+            raise _fail(where, f"a seed count must be >= 1, got {v}")
+        return tuple(range(v))
+    if isinstance(v, list):
+        return _int_list(where, v, 0)
+    raise _fail(where, f"expected a seed count n >= 1 (seeds 0..n-1) or a list of distinct "
+                       f"integers >= 0, got {v!r}")
+
+
+def _chunk(where: str, v: Any) -> int:
+    if not (_is_int(v) and v >= 1):
+        raise _fail(where, f"expected an integer >= 1 (seeds per task), got {v!r}")
+    return v
+
+
+def _train(where: str, v: Any) -> TrainConfig:
+    if not isinstance(v, Mapping):
+        raise _fail(where, f"expected a table of {', '.join(TRAIN_KEYS)}, got {v!r}")
+    _check_keys(where, v, TRAIN_KEYS)
+    kw = dict(v)
+    for k in ("learning_rate", "l1", "adam_eps"):
+        if k in kw and _is_int(kw[k]):
+            kw[k] = float(kw[k])
+    for k, x in kw.items():
+        want = ("an integer" if k in TRAIN_INTS else "a string" if k in TRAIN_STRINGS
+                else "a number")
+        ok = (_is_int(x) if k in TRAIN_INTS else isinstance(x, str) if k in TRAIN_STRINGS
+              else isinstance(x, float))
+        if not ok:
+            raise _fail(f"{where}.{k}", f"expected {want}, got {x!r}")
+    try:
+        return TrainConfig(**kw)
+    except (TypeError, ValueError) as exc:
+        raise _fail(where, str(exc)) from None
+
+
+def _group(where: str, g: Any, default_chunk: int) -> list[Size]:
+    if not isinstance(g, Mapping):
+        raise _fail(where, f"expected a table, got {g!r}")
+    kind = g.get("kind")
+    if kind not in KINDS:
+        raise _fail(f"{where}.kind", f"{kind!r} not in {list(KINDS)}"
+                    if "kind" in g else f"missing; allowed: {list(KINDS)}")
+    _check_keys(where, g, GROUP_KEYS + SPEC_OPTIONS[kind])
+    for k in ("modes", "layers", "seeds"):
+        if k not in g:
+            raise _fail(where, f"missing required key {k!r}")
+    modes = _int_list(f"{where}.modes", g["modes"], 1)
+    layers = _int_list(f"{where}.layers", g["layers"], 1)
+    seeds = _seeds(f"{where}.seeds", g["seeds"])
+    chunk = _chunk(f"{where}.chunk_size", g.get("chunk_size", default_chunk))
+    if kind == "hybrid":
+        if "cutoffs" not in g:
+            raise _fail(where, "hybrid groups need 'cutoffs' (a list of Fock cutoffs >= 2)")
+        cutoffs: tuple[int | None, ...] = _int_list(f"{where}.cutoffs", g["cutoffs"], 2)
+    else:
+        if "cutoffs" in g:
+            raise _fail(where, "'cutoffs' is for hybrid groups only")
+        cutoffs = (None,)
+    options = tuple(sorted((k, g[k]) for k in SPEC_OPTIONS[kind] if k in g))
+    sizes = []
+    for m in modes:
+        for layer in layers:
+            for c in cutoffs:
+                s = Size(kind, m, layer, c, seeds, chunk, options)
+                try:
+                    s.spec()
+                except (TypeError, ValueError) as exc:
+                    raise _fail(where, str(exc)) from None
+                sizes.append(s)
+    return sizes
+
+
+def study_from_dict(d: Mapping[str, Any], source: str | None = None,
+                    default_name: str | None = None) -> Study:
+    """Validate a study given as a dict in the TOML schema (see the module docstring)."""
+    where = source or "study"
+    if not isinstance(d, Mapping):
+        raise TypeError(f"{where}: a study is a table, got {type(d).__name__}")
+    _check_keys(where, d, TOP_KEYS)
+    name = d.get("name", default_name)
+    if not (isinstance(name, str) and _NAME_RE.match(name)):
+        raise _fail(f"{where}: name", f"expected letters, digits, '_', '.', '-', got {name!r}")
+    description = d.get("description", "")
+    if not isinstance(description, str):
+        raise _fail(f"{where}: description", f"expected a string, got {description!r}")
+    output = d.get("output", f"studies/{name}")
+    if not (isinstance(output, str) and output.strip()):
+        raise _fail(f"{where}: output", f"expected a folder path, got {output!r}")
+    chunk = _chunk(f"{where}: chunk_size", d.get("chunk_size", DEFAULT_CHUNK_SIZE))
+    train = _train(f"{where}: train", d.get("train", {}))
+    groups = d.get("group")
+    if not (isinstance(groups, list) and groups):
+        raise _fail(where, "needs at least one [[group]] table (kind, modes, layers, seeds)")
+    sizes: list[Size] = []
+    seen: dict[tuple, int] = {}
+    for i, g in enumerate(groups):
+        for s in _group(f"{where}: group[{i}]", g, chunk):
+            if s.key() in seen:
+                raise _fail(f"{where}: group[{i}]", f"size {s.label} already comes from "
+                                                    f"group[{seen[s.key()]}]")
+            seen[s.key()] = i
+            sizes.append(s)
+    beyond = _beyond(f"{where}: beyond", d.get("beyond", {}))
+    check_gradient(f"{where}: train.gradient", train, sizes, beyond)
+    return Study(name, tuple(sizes), train, Path(output), chunk, description, source, beyond)
+
+
+# ---- files and packaged studies --------------------------------------------------------------
+def packaged_studies() -> dict[str, Any]:
+    """Study files shipped with hybridcv (``hybridcv/configs/*.toml``), by name."""
+    folder = resources.files("hybridcv") / "configs"
+    try:
+        entries = list(folder.iterdir())
+    except (FileNotFoundError, NotADirectoryError):
+        return {}
+    return {e.name[:-5]: e for e in entries if e.name.endswith(".toml")}
+
+
+def resolve_study_path(source: str | Path, packaged_only: bool = False) -> tuple[str, str, str]:
+    """``(display name, TOML text, default study name)`` of a file path or a packaged name.
+
+    A path that exists wins (unless ``packaged_only``); otherwise ``paper``/``paper.toml`` names
+    a packaged study.
+    """
+    p = Path(source)
+    if not packaged_only:
+        if p.is_file():
+            return str(p), p.read_text(encoding="utf-8"), p.stem
+        if p.is_dir():
+            raise FileNotFoundError(f"study file {str(source)!r} is a directory")
+    packaged = packaged_studies()
+    name = str(source)[:-5] if str(source).endswith(".toml") else str(source)
+    if "/" not in name and name in packaged:
+        return f"<packaged {name}.toml>", packaged[name].read_text(encoding="utf-8"), name
+    names = ", ".join(sorted(packaged)) or "none"
+    raise FileNotFoundError(f"study file {str(source)!r} not found (packaged studies: {names})")
+
+
+def read_study_table(source: str | Path, packaged_only: bool = False
+                     ) -> tuple[dict[str, Any], str, str]:
+    """``(TOML table, display name, default study name)`` of a study file or packaged study
+    (only a packaged one with ``packaged_only``)."""
+    where, text, stem = resolve_study_path(source, packaged_only)
+    try:
+        return tomllib.loads(text), where, stem
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"{where} is not valid TOML: {exc}") from None
+
+
+def load_study(source: str | Path) -> Study:
+    """Load and validate a study TOML file (a path, or the name of a packaged study)."""
+    data, where, stem = read_study_table(source)
+    return study_from_dict(data, source=where, default_name=stem)
+
+
+def configure(source: str | Path, *, packaged_only: bool = False,
+              output: str | Path | None = None,
+              seeds: Iterable[int] | None = None, train: Mapping[str, Any] | None = None,
+              hybrid: Mapping[str, Any] | None = None,
+              beyond: Mapping[str, Any] | None = None) -> Study:
+    """A study file or packaged study with settings replaced, validated as a study file is:
+    ``seeds`` for every group (each size then trains as one ensemble), ``train`` keys,
+    ``hybrid`` keys of the hybrid groups (``cutoffs``, ``a_max``, ...; ``None`` values
+    ignored), ``beyond`` settings merged in (``None`` values ignored) and the ``output``
+    folder. ``packaged_only``: ``source`` names a packaged study, never a file."""
+    data, where, stem = read_study_table(source, packaged_only)
+    data = dict(data)
+    groups = [dict(g) for g in data.get("group", [])]
+    if seeds is not None:
+        seeds = [int(s) for s in seeds]
+        for g in groups:
+            g["seeds"], g["chunk_size"] = seeds, max(len(seeds), 1)
+    for g in groups:
+        if g.get("kind") == "hybrid":
+            g.update({k: v for k, v in (hybrid or {}).items() if v is not None})
+    data["group"] = groups
+    data["train"] = {**data.get("train", {}), **dict(train or {})}
+    merged = {**data.get("beyond", {}), **{k: v for k, v in (beyond or {}).items()
+                                          if v is not None}}
+    if merged:
+        data["beyond"] = merged
+    if output is not None:
+        data["output"] = str(output)
+    return study_from_dict(data, source=where, default_name=stem)
