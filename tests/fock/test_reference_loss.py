@@ -211,7 +211,8 @@ def test_sampled_x_converges_to_exact(x64):
 
 def test_batched_gates_on_dm_match_per_sample_kets(x64):
     from hybridcv.fock import gates
-    from hybridcv.fock.circuit import apply_to_ket, vacuum
+    from hybridcv.fock.apply import apply_to_dm, apply_to_ket
+    from hybridcv.fock.circuit import vacuum
 
     r = jnp.array([0.1, 0.3, 0.5])
     ket = vacuum(2, 5, 3, jnp.complex128)
@@ -221,7 +222,7 @@ def test_batched_gates_on_dm_match_per_sample_kets(x64):
     for kind, arr, modes in (("matrix", disp, (1,)), ("blocks", bs, (0, 1)),
                              ("diag", gates.kerr_diag(r, 5, jnp.complex128), (1,))):
         ket = apply_to_ket(ket, kind, arr, modes)
-        dm = mixed.apply_to_dm(dm, kind, arr, modes)
+        dm = apply_to_dm(dm, kind, arr, modes)
     np.testing.assert_allclose(np.asarray(dm), np.asarray(mixed.ket_to_dm(ket)), atol=1e-14)
     for k in (0, 1):
         np.testing.assert_allclose(np.asarray(mixed.reduced_dm(dm, k)),

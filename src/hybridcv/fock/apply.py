@@ -95,3 +95,37 @@ def apply_two_mode_blocks(state: jax.Array, blocks: jax.Array, axes: tuple[int, 
         flat = v.reshape(b, -1, *v.shape[-2:])
         w = jnp.einsum("bkNp,bNmp->bkNm", flat, blocks).reshape(v.shape)
     return jnp.moveaxis(_unskew(w), (-2, -1), (j, k))
+
+
+def apply_to_ket(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
+    """Apply one gate array (``kind``: ``diag``, ``matrix`` or ``blocks``) to a ket
+    ``(batch, D, ..., D)``; mode k lives on axis ``k + 1``."""
+    if kind == "diag":
+        return apply_diagonal(state, arr, axis=modes[0] + 1)
+    if kind == "matrix":
+        return apply_matrix(state, arr, axis=modes[0] + 1)
+    if kind == "blocks":
+        return apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
+    raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
+
+
+def dm_gate_pairs(kind: str, modes: tuple[int, ...], arr: jax.Array, n_modes: int) -> list:
+    """A gate on a batched density matrix (``M`` ket axes, then ``M`` bra axes) as two gates on
+    a ``2M``-mode "ket": ``U rho U^dag`` is ``U`` on the ket axes of ``modes`` and ``U^*`` on
+    their bra axes (mode k's bra axis is mode ``M + k``)."""
+    return [(kind, tuple(modes), arr), (kind, tuple(m + n_modes for m in modes), jnp.conj(arr))]
+
+
+def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
+    """``U rho U^dag`` on a batched dm ``(batch, D^M ket axes, D^M bra axes)`` without forming a
+    ``D^M x D^M`` matrix (:func:`dm_gate_pairs`). One compiled program per (kind, modes, shape)."""
+    if kind not in ("diag", "matrix", "blocks"):
+        raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
+    return _apply_to_dm(state, arr, kind=kind, modes=tuple(int(m) for m in modes))
+
+
+@functools.partial(jax.jit, static_argnames=("kind", "modes"))
+def _apply_to_dm(state: jax.Array, arr: jax.Array, kind: str, modes: tuple[int, ...]):
+    for k, m, a in dm_gate_pairs(kind, modes, arr, (state.ndim - 1) // 2):
+        state = apply_to_ket(state, k, a, m)
+    return state

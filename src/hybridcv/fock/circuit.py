@@ -9,14 +9,16 @@ templates"); the expansions are checked against each reference case's ``ops_expa
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
 from hybridcv.fock import gates
-from hybridcv.fock.apply import apply_diagonal, apply_matrix, apply_two_mode_blocks
+from hybridcv.fock.apply import apply_to_dm, apply_to_ket, dm_gate_pairs
+from hybridcv.fock.kernel import resolve_kernel
+from hybridcv.fock.native import apply_gates_native
 
 PRIMITIVE_ARITY: dict[str, tuple[int, int]] = {
     # gate: (number of params, number of modes)
@@ -31,6 +33,16 @@ ENCODING_ORDERS: dict[str, tuple[str, ...]] = {
     "DSK": ("Dgate", "Sgate", "Kgate"),
     "SDK": ("Sgate", "Dgate", "Kgate"),
 }
+
+
+class Gate(NamedTuple):
+    """One gate array: ``kind`` (``"matrix"`` ``(D, D)``, ``"diag"`` ``(D,)`` or ``"blocks"``
+    ``(2D-1, D, D)``, :func:`hybridcv.fock.gates.beamsplitter_blocks`), the ``modes`` it acts on
+    and the ``array``, optionally with a leading per-sample batch axis."""
+
+    kind: str
+    modes: tuple[int, ...]
+    array: Any
 
 
 class Op(NamedTuple):
@@ -83,43 +95,45 @@ def cv_layer_ops(p: Mapping[str, Any], wires: Sequence[int]) -> list[Op]:
     return ops
 
 
-def apply_cv_layer(state: jax.Array, p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
-                   dtype=gates.DEFAULT_DTYPE, applier: Applier | None = None) -> jax.Array:
-    """Same result as ``run_ops(state, cv_layer_ops(p, wires), ...)``, computed with fewer, larger
-    kernels: every gate kind of the layer is built in one batched call (one recurrence for all M
-    squeezers, one for all M displacements, one spectral build for all beamsplitters of each
-    interferometer), and the single-mode gates between two meshes are fused per wire into one
-    matrix: ``S R(varphi_1)`` after the first mesh, ``K D R(varphi_2)`` after the second (products
-    of the truncated matrices, in the same order, so the result is identical)."""
-    applier = applier or apply_to_ket
+def cv_layer_gates(p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
+                   dtype=gates.DEFAULT_DTYPE) -> list[Gate]:
+    """The gate arrays of one CV layer, in order: the same circuit as ``cv_layer_ops(p, wires)``
+    in fewer, larger pieces. Every gate kind of the layer is built in one batched call (one
+    recurrence for all M squeezers, one for all M displacements, one spectral build for all
+    beamsplitters of each interferometer), and the single-mode gates between two meshes are fused
+    per wire into one matrix: ``S R(varphi_1)`` after the first mesh, ``K D R(varphi_2)`` after the
+    second (products of the truncated matrices, in the same order, so the result is identical)."""
     wires = tuple(wires)
     pairs = rectangular_mesh_pairs(wires) if len(wires) > 1 else []
 
     def stack(name):
         return jnp.stack([jnp.asarray(v) for v in p[name]])
 
-    def mesh(state, theta, phi):
-        if pairs:
-            blocks = gates.beamsplitter_blocks(stack(theta), stack(phi), cutoff=cutoff,
-                                               dtype=dtype)
-            for n, pair in enumerate(pairs):
-                state = applier(state, "blocks", blocks[..., n, :, :, :], pair)
-        return state
+    def mesh(theta, phi):
+        if not pairs:
+            return []
+        blocks = gates.beamsplitter_blocks(stack(theta), stack(phi), cutoff=cutoff, dtype=dtype)
+        return [Gate("blocks", pair, blocks[..., n, :, :, :]) for n, pair in enumerate(pairs)]
 
-    def per_wire(state, mats):
-        for i, w in enumerate(wires):
-            state = applier(state, "matrix", mats[..., i, :, :], (w,))
-        return state
+    def per_wire(mats):
+        return [Gate("matrix", (w,), mats[..., i, :, :]) for i, w in enumerate(wires)]
 
     rot1 = gates.rotation_diag(stack("varphi_1"), cutoff=cutoff, dtype=dtype)
     rot2 = gates.rotation_diag(stack("varphi_2"), cutoff=cutoff, dtype=dtype)
     sq = gates.squeezing(stack("r"), stack("phi_r"), cutoff=cutoff, dtype=dtype)
     disp = gates.displacement(stack("a"), stack("phi_a"), cutoff=cutoff, dtype=dtype)
     kerr = gates.kerr_diag(stack("k"), cutoff=cutoff, dtype=dtype)
-    state = mesh(state, "theta_1", "phi_1")
-    state = per_wire(state, sq * rot1[..., None, :])  # S @ diag(R1)
-    state = mesh(state, "theta_2", "phi_2")
-    return per_wire(state, kerr[..., :, None] * disp * rot2[..., None, :])  # K @ D @ diag(R2)
+    return (mesh("theta_1", "phi_1") + per_wire(sq * rot1[..., None, :])  # S @ diag(R1)
+            + mesh("theta_2", "phi_2")
+            + per_wire(kerr[..., :, None] * disp * rot2[..., None, :]))  # K @ D @ diag(R2)
+
+
+def apply_cv_layer(state: jax.Array, p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
+                   dtype=gates.DEFAULT_DTYPE, layout: str = "ket",
+                   kernel: str | None = None) -> jax.Array:
+    """Same result as ``run_ops(state, cv_layer_ops(p, wires), ...)``: :func:`cv_layer_gates`
+    applied by :func:`apply_gates`."""
+    return apply_gates(state, cv_layer_gates(p, wires, cutoff, dtype), layout, kernel)
 
 
 def hybrid_encoding_ops(p: Mapping[str, Any], wires: Sequence[int], order: str = "DSK") -> list[Op]:
@@ -139,46 +153,54 @@ def hybrid_encoding_ops(p: Mapping[str, Any], wires: Sequence[int], order: str =
     return [make[g](i, w) for i, w in enumerate(wires) for g in ENCODING_ORDERS[order]]
 
 
-def gate_operator(op: Op, cutoff: int, dtype) -> tuple[str, jax.Array]:
-    """The array of one op: ``("diag", d)``, ``("matrix", U)`` or ``("blocks", B)``."""
+def gate_operator(op: Op, cutoff: int, dtype) -> Gate:
+    """The array of one primitive op: a ``diag``, ``matrix`` or ``blocks`` :class:`Gate`."""
     g, prm = op.gate, op.params
     if g == "Dgate":
-        return "matrix", gates.displacement(prm[0], prm[1], cutoff=cutoff, dtype=dtype)
+        return Gate("matrix", op.modes,
+                    gates.displacement(prm[0], prm[1], cutoff=cutoff, dtype=dtype))
     if g == "Sgate":
-        return "matrix", gates.squeezing(prm[0], prm[1], cutoff=cutoff, dtype=dtype)
+        return Gate("matrix", op.modes, gates.squeezing(prm[0], prm[1], cutoff=cutoff, dtype=dtype))
     if g == "Rgate":
-        return "diag", gates.rotation_diag(prm[0], cutoff=cutoff, dtype=dtype)
+        return Gate("diag", op.modes, gates.rotation_diag(prm[0], cutoff=cutoff, dtype=dtype))
     if g == "Kgate":
-        return "diag", gates.kerr_diag(prm[0], cutoff=cutoff, dtype=dtype)
+        return Gate("diag", op.modes, gates.kerr_diag(prm[0], cutoff=cutoff, dtype=dtype))
     if g == "BSgate":
-        return "blocks", gates.beamsplitter_blocks(prm[0], prm[1], cutoff=cutoff, dtype=dtype)
+        return Gate("blocks", op.modes,
+                    gates.beamsplitter_blocks(prm[0], prm[1], cutoff=cutoff, dtype=dtype))
     raise ValueError(f"unknown gate {g!r}; allowed: {sorted(PRIMITIVE_ARITY)}")
 
 
-Applier = Callable[[jax.Array, str, jax.Array, tuple[int, ...]], jax.Array]
+LAYOUTS = ("ket", "dm")
 
 
-def apply_to_ket(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
-    """Apply a gate array to a ket ``(batch, D, ..., D)``; mode k lives on axis ``k + 1``."""
-    if kind == "diag":
-        return apply_diagonal(state, arr, axis=modes[0] + 1)
-    if kind == "matrix":
-        return apply_matrix(state, arr, axis=modes[0] + 1)
-    return apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
+def apply_gates(state: jax.Array, gate_list: Sequence[Gate], layout: str = "ket",
+                kernel: str | None = None) -> jax.Array:
+    """Apply gates first to last to a batched ket (``layout="ket"``) or density matrix
+    (``"dm"``: ``M`` ket axes then ``M`` bra axes; each gate acts as ``U rho U^dag``).
 
-
-def run_ops(
-    state: jax.Array,
-    ops: Iterable[Op],
-    cutoff: int,
-    dtype=gates.DEFAULT_DTYPE,
-    applier: Applier = apply_to_ket,
-) -> jax.Array:
-    """Apply primitive ops first to last. ``applier`` selects the state layout (ket or dm)."""
-    for op in ops:
-        kind, arr = gate_operator(op, cutoff, dtype)
-        state = applier(state, kind, arr, op.modes)
+    ``kernel`` (:mod:`hybridcv.fock.kernel`): ``"native"`` runs the whole sequence in one call of
+    the compiled CPU kernel (a dm as a ``2M``-mode ket with ``U^*`` on the bra axes), ``"xla"``
+    gate by gate with :mod:`hybridcv.fock.apply`; ``"auto"``/``None`` picks the native kernel on
+    the CPU when it is built. Both give the same state."""
+    if layout not in LAYOUTS:
+        raise ValueError(f"layout {layout!r} not in {list(LAYOUTS)}")
+    gate_list = [Gate(*g) for g in gate_list]
+    if resolve_kernel(kernel) == "native":
+        if layout == "dm":
+            m = (state.ndim - 1) // 2
+            gate_list = [Gate(*h) for g in gate_list for h in dm_gate_pairs(*g, m)]
+        return apply_gates_native(state, gate_list)
+    applier = apply_to_ket if layout == "ket" else apply_to_dm
+    for g in gate_list:
+        state = applier(state, g.kind, g.array, g.modes)
     return state
+
+
+def run_ops(state: jax.Array, ops: Iterable[Op], cutoff: int, dtype=gates.DEFAULT_DTYPE,
+            layout: str = "ket", kernel: str | None = None) -> jax.Array:
+    """Apply primitive ops first to last (:func:`gate_operator`, :func:`apply_gates`)."""
+    return apply_gates(state, [gate_operator(op, cutoff, dtype) for op in ops], layout, kernel)
 
 
 def vacuum(n_modes: int, cutoff: int, batch: int = 1, dtype=gates.DEFAULT_DTYPE) -> jax.Array:

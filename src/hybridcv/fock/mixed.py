@@ -3,9 +3,9 @@
 Layout. A density matrix of ``M`` modes is stored as ``(batch, D, ..., D, D, ..., D)``: the
 ``M`` ket axes (mode k on axis ``k + 1``, as for kets) followed by the ``M`` bra axes (mode k on
 axis ``M + k + 1``), so ``rho[b, n0, n1, .., n0', n1', ..] = <n0 n1 ..| rho_b |n0' n1' ..>``.
-A gate ``U`` acts as ``U rho U^dag``: the ket kernels of :mod:`hybridcv.fock.apply` apply ``U``
-on the ket axis and ``U^*`` on the bra axis (:func:`apply_to_dm`), so no ``D^M x D^M`` matrix is
-ever formed. :func:`to_interleaved` converts to the reference order
+A gate ``U`` acts as ``U rho U^dag``: the ket kernels apply ``U`` on the ket axis and ``U^*`` on
+the bra axis (:func:`hybridcv.fock.apply.apply_to_dm`), so no ``D^M x D^M`` matrix is ever
+formed. :func:`to_interleaved` converts to the reference order
 ``dm[n0, n0', n1, n1', ...]`` (shared/reference/README.md, "Density-matrix index order").
 
 Pure loss (transmissivity ``T``, ``a -> sqrt(T) a + sqrt(1 - T) b``, ``b`` in vacuum and traced
@@ -49,8 +49,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv.fock import gates
-from hybridcv.fock.apply import apply_diagonal, apply_matrix, apply_two_mode_blocks
-from hybridcv.fock.circuit import Op, gate_operator, vacuum
+from hybridcv.fock.circuit import Op, apply_gates, gate_operator, vacuum
 from hybridcv.fock.validate import check_cutoff
 
 HBAR = 2.0
@@ -105,30 +104,6 @@ def dm_matrix(dm: jax.Array) -> jax.Array:
     b, d = dm.shape[0], dm.shape[1]
     size = d ** n_modes_of(dm)
     return dm.reshape(b, size, size)
-
-
-# ---- gates ---------------------------------------------------------------------------------
-def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
-    """:data:`hybridcv.fock.circuit.Applier` for batched dms: ``U rho U^dag`` as ``U`` on the ket
-    axes and ``U^*`` on the bra axes of ``modes`` (``kind``: ``diag``, ``matrix``, ``blocks``).
-    One compiled program per (kind, modes, shape) for both sides."""
-    if kind not in ("diag", "matrix", "blocks"):
-        raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
-    return _apply_to_dm(state, arr, kind=kind, modes=tuple(int(m) for m in modes))
-
-
-@functools.partial(jax.jit, static_argnames=("kind", "modes"))
-def _apply_to_dm(state: jax.Array, arr: jax.Array, kind: str, modes: tuple[int, ...]):
-    m = n_modes_of(state)
-    conj = jnp.conj(arr)
-    if kind == "diag":
-        state = apply_diagonal(state, arr, axis=modes[0] + 1)
-        return apply_diagonal(state, conj, axis=m + modes[0] + 1)
-    if kind == "matrix":
-        state = apply_matrix(state, arr, axis=modes[0] + 1)
-        return apply_matrix(state, conj, axis=m + modes[0] + 1)
-    state = apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
-    return apply_two_mode_blocks(state, conj, axes=(m + modes[0] + 1, m + modes[1] + 1))
 
 
 # ---- pure loss -----------------------------------------------------------------------------
@@ -329,14 +304,20 @@ def sample_homodyne(key: jax.Array, rho: jax.Array, shots: int,
 
 
 # ---- circuits ------------------------------------------------------------------------------
-def run_mixed_ops(state: jax.Array, ops: list[Op], cutoff: int, dtype) -> jax.Array:
-    """Apply primitive ops (and ``LossChannel`` ops) to a batched dm, first to last."""
-    for op in ops:
-        if op.gate == LOSS_GATE:
+def run_mixed_ops(state: jax.Array, ops: list[Op], cutoff: int, dtype,
+                  kernel: str | None = None) -> jax.Array:
+    """Apply primitive ops (and ``LossChannel`` ops) to a batched dm, first to last: each run of
+    gates between two losses is one :func:`~hybridcv.fock.circuit.apply_gates` call."""
+    pending: list = []
+    for op in ops + [None]:
+        if op is not None and op.gate != LOSS_GATE:
+            pending.append(gate_operator(op, cutoff, dtype))
+            continue
+        if pending:
+            state = apply_gates(state, pending, "dm", kernel)
+            pending = []
+        if op is not None:
             state = apply_loss(state, op.params[0], op.modes[0])
-        else:
-            kind, arr = gate_operator(op, cutoff, dtype)
-            state = apply_to_dm(state, kind, arr, op.modes)
     return state
 
 

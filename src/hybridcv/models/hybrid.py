@@ -20,7 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv.fock import gates, measure
-from hybridcv.fock.circuit import apply_cv_layer, apply_to_ket, product_ket
+from hybridcv.fock.circuit import apply_gates, cv_layer_gates, product_ket
 from hybridcv.models.dense import init_dense
 from hybridcv.models.spec import HybridSpec
 
@@ -111,18 +111,20 @@ def encoded_kets(spec: HybridSpec, enc: jax.Array) -> jax.Array:
     return psi * gates.kerr_diag(kappa, d, dt)
 
 
-def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, applier=apply_to_ket,
-              after_layer=None) -> jax.Array:
+def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, layout: str = "ket",
+              after_layer=None, kernel: str | None = None) -> jax.Array:
     """Apply the L CV layers (PennyLane CVNeuralNetLayers order) to a batched state.
 
-    ``applier`` chooses the state layout (ket or density matrix); ``after_layer(state)`` is an
-    optional channel after each layer (photon loss)."""
+    ``layout``: ``"ket"`` or ``"dm"``; ``after_layer(state)`` is an optional channel after each
+    layer (photon loss). Without one, all L layers are a single gate sequence (one call of the
+    native kernel); ``kernel`` as in :func:`hybridcv.fock.circuit.apply_gates`."""
     wires = tuple(range(spec.modes))
-    for layer in range(spec.layers):
-        p = {n: cv[n][layer] for n in CV_NAMES}
-        state = apply_cv_layer(state, p, wires, spec.cutoff, spec.dtype, applier)
-        if after_layer is not None:
-            state = after_layer(state)
+    layer_gates = [cv_layer_gates({n: cv[n][layer] for n in CV_NAMES}, wires, spec.cutoff,
+                                  spec.dtype) for layer in range(spec.layers)]
+    if after_layer is None:
+        return apply_gates(state, [g for gs in layer_gates for g in gs], layout, kernel)
+    for gs in layer_gates:
+        state = after_layer(apply_gates(state, gs, layout, kernel))
     return state
 
 

@@ -130,7 +130,7 @@ def lossy_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
     readout_eta = model.readout_eta
     if model.has_layer_loss and method == "dm":
         dm = mixed.product_dm([mixed.ket_to_dm(kets[:, w]) for w in range(m)])
-        dm = cv_layers(spec, params["cv"], dm, applier=mixed.apply_to_dm,
+        dm = cv_layers(spec, params["cv"], dm, layout="dm",
                        after_layer=lambda s: mixed.apply_loss_all(s, eta))
         tr = mixed.trace(dm)
         rhos = jnp.stack([mixed.reduced_dm(dm, k) for k in range(m)], axis=1)  # (B, M, D, D)
@@ -144,7 +144,7 @@ def lossy_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
         dm = mixed.ket_to_dm(ket)
         for i in range(1, spec.layers):  # loss after layer i-1, then layer i on the dm
             dm = cv_layers(spec1, layer(i), mixed.apply_loss_all(dm, eta),
-                           applier=mixed.apply_to_dm)
+                           layout="dm")
         tr = mixed.trace(dm)
         rhos = jnp.stack([mixed.reduced_dm(dm, k) for k in range(m)], axis=1)
         readout_eta = readout_eta * eta

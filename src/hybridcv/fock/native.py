@@ -1,0 +1,178 @@
+"""The native CPU kernel: a whole gate sequence on a batch of kets in one XLA FFI call.
+
+The compiled extension ``hybridcv.fock._fock_native`` (``csrc/``, built by ``pip install .``)
+holds two XLA FFI handlers: ``hybridcv_fock_apply`` (the gates, first to last) and
+``hybridcv_fock_apply_vjp`` (its backward pass). :func:`apply_gates_native` wraps them in a
+``jax.custom_vjp``, so gradients with respect to the input ket and to every gate array come from
+the kernel, and gradients with respect to gate *parameters* from JAX autodiff of the builders in
+:mod:`hybridcv.fock.gates`. The method and its memory cost are in docs/kernel.md.
+
+Gates are ``(kind, modes, array)`` with ``kind`` one of ``"matrix"`` (``(D, D)``), ``"diag"``
+(``(D,)``) and ``"blocks"`` (``(2D-1, D, D)``, a photon-number-conserving two-mode gate); an array
+with one more leading axis of the state's batch size is a per-sample gate. The ket is
+``(B, D, ..., D)``, mode k on axis k + 1. Under ``vmap`` (a seed ensemble) every input gains the
+same leading axes (``vmap_method="broadcast_all"``) and the whole ensemble is one kernel call.
+"""
+
+from __future__ import annotations
+
+import functools
+import os
+from collections.abc import Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+#: gate kind -> (code in the kernel, number of core axes of its array, number of modes)
+GATE_KINDS: dict[str, tuple[int, int, int]] = {
+    "matrix": (0, 2, 1),
+    "diag": (1, 1, 1),
+    "blocks": (2, 3, 2),
+}
+_APPLY = "hybridcv_fock_apply"
+_VJP = "hybridcv_fock_apply_vjp"
+DEFAULT_TAPE_MB = 256
+
+
+@functools.cache
+def _load() -> tuple[bool, str]:
+    """Import the extension and register its handlers once: ``(ok, reason)``."""
+    try:
+        from hybridcv.fock import _fock_native  # type: ignore[attr-defined]
+    except ImportError as exc:
+        return False, f"not built ({exc})"
+    try:
+        for name, capsule in _fock_native.registrations().items():
+            jax.ffi.register_ffi_target(name, capsule, platform="cpu")
+    except Exception as exc:  # noqa: BLE001 - any registration failure means "not available"
+        return False, f"built but not registered with XLA ({exc})"
+    return True, "built"
+
+
+def native_available() -> bool:
+    """True when the compiled kernel is importable and registered with XLA:CPU."""
+    return _load()[0]
+
+
+def native_status() -> str:
+    """``"built"``, or ``"not built (why)"``: whether the native kernel can run here."""
+    return _load()[1]
+
+
+def _env_int(name: str, default: int) -> int:
+    raw = os.environ.get(name, "")
+    if not raw:
+        return default
+    try:
+        value = int(raw)
+    except ValueError:
+        raise ValueError(f"{name} must be an integer, got {raw!r}") from None
+    if value < 0:
+        raise ValueError(f"{name} must be >= 0, got {value}")
+    return value
+
+
+def _check_gates(state: jax.Array, gates: Sequence[tuple]) -> tuple[int, int, int]:
+    """Validate shapes and dtypes before anything reaches the kernel: ``(modes, cutoff, batch)``."""
+    if state.dtype not in (jnp.complex64, jnp.complex128):
+        raise TypeError(f"the native kernel needs a complex64 or complex128 ket, got {state.dtype}")
+    if state.ndim < 2:
+        raise ValueError(f"a ket is (batch, D, ..., D); got shape {state.shape}")
+    n_modes, cutoff, batch = state.ndim - 1, state.shape[1], state.shape[0]
+    if any(s != cutoff for s in state.shape[1:]):
+        raise ValueError(f"every mode axis of the ket must have the same cutoff: {state.shape}")
+    for i, (kind, modes, arr) in enumerate(gates):
+        if kind not in GATE_KINDS:
+            raise ValueError(f"gate {i}: kind {kind!r} not in {sorted(GATE_KINDS)}")
+        _, core_nd, n_gate_modes = GATE_KINDS[kind]
+        modes = tuple(modes)
+        if len(modes) != n_gate_modes or any(not 0 <= m < n_modes for m in modes) or \
+                len(set(modes)) != len(modes):
+            raise ValueError(f"gate {i} ({kind}): modes {modes} invalid for a {n_modes}-mode ket")
+        core = {"matrix": (cutoff, cutoff), "diag": (cutoff,),
+                "blocks": (2 * cutoff - 1, cutoff, cutoff)}[kind]
+        shape = tuple(arr.shape)
+        if shape[arr.ndim - core_nd:] != core or arr.ndim not in (core_nd, core_nd + 1):
+            raise ValueError(f"gate {i} ({kind}): shape {shape}, expected {core} or "
+                             f"(batch,) + {core} for cutoff {cutoff}")
+        if arr.ndim == core_nd + 1 and shape[0] not in (1, batch):
+            raise ValueError(f"gate {i} ({kind}): batch {shape[0]} does not match the ket's "
+                             f"batch {batch}")
+    return n_modes, cutoff, batch
+
+
+def apply_gates_native(state: jax.Array, gates: Sequence[tuple]) -> jax.Array:
+    """Apply ``gates`` (``(kind, modes, array)``, first to last) to the ket ``state`` with the
+    native kernel. Same result as applying them one by one with :mod:`hybridcv.fock.apply`.
+
+    A batch-1 ket is broadcast against per-sample gates; gate arrays are cast to the ket's dtype.
+    Raises ``RuntimeError`` when the kernel is not built (see :func:`native_status`).
+    """
+    ok, why = _load()
+    if not ok:
+        raise RuntimeError(f"the native kernel is not available: {why}")
+    state = jnp.asarray(state)
+    n_modes, cutoff, batch = _check_gates(state, gates)
+    per_sample = []
+    arrays = []
+    for kind, _, arr in gates:
+        core_nd = GATE_KINDS[kind][1]
+        arr = jnp.asarray(arr, state.dtype)
+        ps = arr.ndim == core_nd + 1 and arr.shape[0] != 1
+        if arr.ndim == core_nd + 1 and not ps:
+            arr = arr[0]
+        per_sample.append(ps)
+        arrays.append(arr)
+    if any(per_sample) and batch == 1:
+        batch = next(a.shape[0] for a, ps in zip(arrays, per_sample, strict=True) if ps)
+        state = jnp.broadcast_to(state, (batch,) + state.shape[1:])
+    if not gates:
+        return state
+    shaped = [a if ps else a[None] for a, ps in zip(arrays, per_sample, strict=True)]
+    static = (
+        n_modes, cutoff, batch,
+        tuple(GATE_KINDS[k][0] for k, _, _ in gates),
+        tuple(int(m[0]) for _, m, _ in gates),
+        tuple(int(m[1]) if len(m) > 1 else -1 for _, m, _ in gates),
+        tuple(int(p) for p in per_sample),
+        _env_int("HYBRIDCV_NATIVE_THREADS", 0),
+        _env_int("HYBRIDCV_NATIVE_TAPE_MB", DEFAULT_TAPE_MB),
+    )
+    out = _apply(static, state, *shaped)
+    return out
+
+
+def _attrs(static: tuple) -> dict:
+    n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample, threads, tape_mb = static
+    return dict(n_modes=np.int64(n_modes), cutoff=np.int64(cutoff), batch=np.int64(batch),
+                threads=np.int64(threads), tape_mb=np.int64(tape_mb),
+                kinds=np.asarray(kinds, np.int64), mode_a=np.asarray(mode_a, np.int64),
+                mode_b=np.asarray(mode_b, np.int64), per_sample=np.asarray(per_sample, np.int64))
+
+
+def _forward(static: tuple, state: jax.Array, *gates: jax.Array) -> jax.Array:
+    call = jax.ffi.ffi_call(_APPLY, jax.ShapeDtypeStruct(state.shape, state.dtype),
+                            vmap_method="broadcast_all")
+    return call(state, *gates, **_attrs(static))
+
+
+@functools.partial(jax.custom_vjp, nondiff_argnums=(0,))
+def _apply(static: tuple, state: jax.Array, *gates: jax.Array) -> jax.Array:
+    return _forward(static, state, *gates)
+
+
+def _apply_fwd(static, state, *gates):
+    return _forward(static, state, *gates), (state, gates)
+
+
+def _apply_bwd(static, res, ct):
+    state, gates = res
+    shapes = [jax.ShapeDtypeStruct(state.shape, state.dtype)]
+    shapes += [jax.ShapeDtypeStruct(g.shape, g.dtype) for g in gates]
+    call = jax.ffi.ffi_call(_VJP, shapes, vmap_method="broadcast_all")
+    out = call(state, jnp.asarray(ct, state.dtype), *gates, **_attrs(static))
+    return tuple(out)
+
+
+_apply.defvjp(_apply_fwd, _apply_bwd)
