@@ -1,20 +1,29 @@
 """Pure JAX kernels of CV circuits in a truncated Fock basis: gate matrices, applying them to
-batched kets and density matrices, photon loss, homodyne sampling, moments, and circuits
-(no classes beyond plain records, no I/O).
+batched kets and density matrices (pure JAX or the native CPU kernel), photon loss, homodyne
+sampling, moments, and circuits (no classes beyond plain records, no I/O).
 
 Modules: ``conventions`` (hbar, dtypes, the x64 switch), ``gates`` (exact truncated gate
-matrices), ``apply`` (contracting a gate into a state), ``circuit`` (op lists, the template
-blocks, running them), ``kets`` (pure-state readout), ``density`` (the density-matrix layout),
-``loss`` (the pure-loss channel), ``homodyne`` (x-quadrature density and sampling),
-``moments`` (per-mode moments of either layout), ``simulate`` (the reference op format, checked
-and run), ``validate`` (argument checks).
+matrices), ``apply`` (contracting a gate into a ket or density matrix), ``circuit`` (op lists,
+the template blocks, gate sequences and their one runner), ``kernel`` and ``native`` (which
+kernel runs a gate sequence; the compiled CPU kernel), ``kets`` (pure-state readout),
+``density`` (the density-matrix layout), ``loss`` (the pure-loss channel), ``homodyne``
+(x-quadrature density and sampling), ``moments`` (per-mode moments of either layout),
+``simulate`` (the reference op format, checked and run), ``validate`` (argument checks).
 """
 
 from hybridcv.fock import density, homodyne, kets, loss, moments
-from hybridcv.fock.apply import apply_diagonal, apply_matrix, apply_two_mode_blocks
-from hybridcv.fock.circuit import (
-    Op,
+from hybridcv.fock.apply import (
+    apply_diagonal,
+    apply_matrix,
+    apply_to_dm,
     apply_to_ket,
+    apply_two_mode_blocks,
+)
+from hybridcv.fock.circuit import (
+    Gate,
+    Op,
+    apply_gates,
+    cv_layer_gates,
     cv_layer_ops,
     hybrid_encoding_ops,
     interferometer_ops,
@@ -24,7 +33,7 @@ from hybridcv.fock.circuit import (
     vacuum,
 )
 from hybridcv.fock.conventions import DTYPES, HBAR, LOSS_GATE, real_dtype, x64_for
-from hybridcv.fock.density import apply_to_dm, ket_to_dm, reduced_dm
+from hybridcv.fock.density import ket_to_dm, reduced_dm
 from hybridcv.fock.gates import (
     beamsplitter,
     beamsplitter_blocks,
@@ -37,6 +46,7 @@ from hybridcv.fock.gates import (
     squeezing,
 )
 from hybridcv.fock.homodyne import homodyne_density, sample_homodyne
+from hybridcv.fock.kernel import KERNELS, kernel_summary, resolve_kernel
 from hybridcv.fock.kets import (
     fock_probabilities,
     ket_reduced_dm,
@@ -50,16 +60,19 @@ from hybridcv.fock.kets import (
 )
 from hybridcv.fock.loss import apply_loss, loss_kraus
 from hybridcv.fock.moments import mode_moments, state_moments
+from hybridcv.fock.native import apply_gates_native, native_available
 from hybridcv.fock.simulate import SimulationResult, parse_ops, simulate
 
 __all__ = [
-    "DTYPES", "HBAR", "LOSS_GATE", "Op", "SimulationResult", "apply_diagonal", "apply_loss",
-    "apply_matrix", "apply_to_dm", "apply_to_ket", "apply_two_mode_blocks", "beamsplitter",
-    "beamsplitter_blocks", "coherent_column", "cv_layer_ops", "density", "displacement",
+    "DTYPES", "HBAR", "KERNELS", "LOSS_GATE", "Gate", "Op", "SimulationResult", "apply_diagonal",
+    "apply_gates", "apply_gates_native", "apply_loss", "apply_matrix", "apply_to_dm",
+    "apply_to_ket", "apply_two_mode_blocks", "beamsplitter", "beamsplitter_blocks",
+    "coherent_column", "cv_layer_gates", "cv_layer_ops", "density", "displacement",
     "fock_probabilities", "homodyne", "homodyne_density", "hybrid_encoding_ops",
-    "interferometer_ops", "kerr", "kerr_diag", "ket_reduced_dm", "ket_to_dm", "kets", "loss",
-    "loss_kraus", "mean_photon", "mode_moments", "moments", "parse_ops", "photon_variance",
-    "product_ket", "quad_p", "quad_variances", "quad_x", "quad_x_all", "real_dtype",
-    "rectangular_mesh_pairs", "reduced_dm", "rotation", "rotation_diag", "run_ops",
-    "sample_homodyne", "simulate", "squeezing", "state_moments", "trace", "vacuum", "x64_for",
+    "interferometer_ops", "kernel_summary", "kerr", "kerr_diag", "ket_reduced_dm", "ket_to_dm",
+    "kets", "loss", "loss_kraus", "mean_photon", "mode_moments", "moments", "native_available",
+    "parse_ops", "photon_variance", "product_ket", "quad_p", "quad_variances", "quad_x",
+    "quad_x_all", "real_dtype", "rectangular_mesh_pairs", "reduced_dm", "resolve_kernel",
+    "rotation", "rotation_diag", "run_ops", "sample_homodyne", "simulate", "squeezing",
+    "state_moments", "trace", "vacuum", "x64_for",
 ]

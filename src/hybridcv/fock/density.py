@@ -1,26 +1,21 @@
-"""Mixed states: the batched density-matrix layout, gates acting on it, trace, purity and
-reduced states (pure JAX).
+"""Mixed states: the batched density-matrix layout, trace, purity and reduced states (pure JAX).
 
 Layout. A density matrix of ``M`` modes is stored as ``(batch, D, ..., D, D, ..., D)``: the
 ``M`` ket axes (mode k on axis ``k + 1``, as for kets) followed by the ``M`` bra axes (mode k on
 axis ``M + k + 1``), so ``rho[b, n0, n1, .., n0', n1', ..] = <n0 n1 ..| rho_b |n0' n1' ..>``.
-A gate ``U`` acts as ``U rho U^dag``: the ket kernels of :mod:`hybridcv.fock.apply` apply ``U``
-on the ket axis and ``U^*`` on the bra axis (:func:`apply_to_dm`), so no ``D^M x D^M`` matrix is
-ever formed. :func:`to_interleaved` converts to the reference order
-``dm[n0, n0', n1, n1', ...]`` (tests/data/README.md).
+A gate ``U`` acts as ``U rho U^dag``: the ket kernels apply ``U`` on the ket axis and ``U^*`` on
+the bra axis (:func:`hybridcv.fock.apply.apply_to_dm`, or the ``"dm"`` layout of
+:func:`hybridcv.fock.circuit.apply_gates`), so no ``D^M x D^M`` matrix is ever formed.
+:func:`to_interleaved` converts to the reference order ``dm[n0, n0', n1, n1', ...]``
+(tests/data/README.md).
 """
 
 from __future__ import annotations
 
-import functools
 import string
 
 import jax
 import jax.numpy as jnp
-
-from hybridcv.fock.apply import apply_diagonal, apply_matrix, apply_two_mode_blocks
-
-GATE_KINDS = ("blocks", "diag", "matrix")
 
 
 def n_modes_of(dm: jax.Array) -> int:
@@ -62,29 +57,6 @@ def dm_matrix(dm: jax.Array) -> jax.Array:
     b, d = dm.shape[0], dm.shape[1]
     size = d ** n_modes_of(dm)
     return dm.reshape(b, size, size)
-
-
-def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
-    """:data:`hybridcv.fock.circuit.Applier` for batched dms: ``U rho U^dag`` as ``U`` on the ket
-    axes and ``U^*`` on the bra axes of ``modes`` (``kind``: ``diag``, ``matrix``, ``blocks``).
-    One compiled program per (kind, modes, shape) for both sides."""
-    if kind not in GATE_KINDS:
-        raise ValueError(f"unknown gate kind {kind!r}; allowed: {', '.join(GATE_KINDS)}")
-    return _apply_to_dm(state, arr, kind=kind, modes=tuple(int(m) for m in modes))
-
-
-@functools.partial(jax.jit, static_argnames=("kind", "modes"))
-def _apply_to_dm(state: jax.Array, arr: jax.Array, kind: str, modes: tuple[int, ...]):
-    m = n_modes_of(state)
-    conj = jnp.conj(arr)
-    if kind == "diag":
-        state = apply_diagonal(state, arr, axis=modes[0] + 1)
-        return apply_diagonal(state, conj, axis=m + modes[0] + 1)
-    if kind == "matrix":
-        state = apply_matrix(state, arr, axis=modes[0] + 1)
-        return apply_matrix(state, conj, axis=m + modes[0] + 1)
-    state = apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
-    return apply_two_mode_blocks(state, conj, axes=(m + modes[0] + 1, m + modes[1] + 1))
 
 
 def trace(dm: jax.Array) -> jax.Array:

@@ -24,6 +24,7 @@ from hybridcv.fock import density, kets
 from hybridcv.fock.circuit import (
     PRIMITIVE_ARITY,
     Op,
+    apply_gates,
     cv_layer_ops,
     gate_operator,
     hybrid_encoding_ops,
@@ -32,7 +33,6 @@ from hybridcv.fock.circuit import (
     vacuum,
 )
 from hybridcv.fock.conventions import LOSS_GATE, real_dtype
-from hybridcv.fock.density import apply_to_dm
 from hybridcv.fock.loss import apply_loss
 from hybridcv.fock.moments import state_moments
 from hybridcv.fock.validate import check_cutoff, check_dtype, check_positive_int
@@ -174,16 +174,22 @@ def expand(parsed: Sequence[tuple[str, tuple[int, ...], Any]], params: Sequence[
     return out
 
 
-def _run(state: jax.Array, ops: list[Op], cutoff: int, dtype, mixed: bool) -> jax.Array:
-    """Apply primitive ops (and, on a dm, ``LossChannel`` ops) first to last."""
+def _run(state: jax.Array, ops: list[Op], cutoff: int, dtype, mixed: bool,
+         kernel: str | None = None) -> jax.Array:
+    """Apply primitive ops (and, on a dm, ``LossChannel`` ops) first to last: each run of gates
+    between two losses is one :func:`~hybridcv.fock.circuit.apply_gates` call."""
     if not mixed:
-        return run_ops(state, ops, cutoff, dtype)
-    for op in ops:
-        if op.gate == LOSS_GATE:
+        return run_ops(state, ops, cutoff, dtype, "ket", kernel)
+    pending: list = []
+    for op in [*ops, None]:
+        if op is not None and op.gate != LOSS_GATE:
+            pending.append(gate_operator(op, cutoff, dtype))
+            continue
+        if pending:
+            state = apply_gates(state, pending, "dm", kernel)
+            pending = []
+        if op is not None:
             state = apply_loss(state, op.params[0], op.modes[0])
-        else:
-            kind, arr = gate_operator(op, cutoff, dtype)
-            state = apply_to_dm(state, kind, arr, op.modes)
     return state
 
 

@@ -14,8 +14,10 @@ Parameters are a plain pytree::
 The quantum part is :func:`quantum_layer` (encoded kets -> product state -> :func:`cv_layers`
 -> homodyne readout), used by the plain and lossy forward passes (:func:`hybrid_forward`), by
 the parameter-shift layer (:mod:`hybridcv.models.param_shift`) and by the a_max search
-(:mod:`hybridcv.models.amax`). :func:`cv_layers` is the single place where the L CV layers run
-(through :func:`hybridcv.fock.circuit.apply_cv_layer`).
+(:mod:`hybridcv.models.amax`). :func:`cv_layers` is the single place where the L CV layers run:
+their gate arrays (:func:`hybridcv.fock.circuit.cv_layer_gates`) go to the one runner
+:func:`hybridcv.fock.circuit.apply_gates` (the native CPU kernel or the pure-JAX path), all
+layers between two losses in one call.
 """
 
 from __future__ import annotations
@@ -27,9 +29,9 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv.fock import gates
-from hybridcv.fock.circuit import apply_cv_layer, apply_to_ket, product_ket
+from hybridcv.fock.circuit import apply_gates, cv_layer_gates, product_ket
 from hybridcv.fock.conventions import real_dtype
-from hybridcv.fock.density import apply_to_dm, ket_to_dm, product_dm
+from hybridcv.fock.density import ket_to_dm, product_dm
 from hybridcv.fock.homodyne import DEFAULT_GRID
 from hybridcv.fock.loss import apply_loss_all
 from hybridcv.models.dense import init_dense
@@ -117,25 +119,30 @@ def encoded_kets(spec: HybridSpec, enc: jax.Array) -> jax.Array:
 
 
 def cv_layers(spec: HybridSpec, cv: dict, state: jax.Array, eta: float = 1.0,
-              loss_after_last: bool = True) -> jax.Array:
+              loss_after_last: bool = True, kernel: str | None = None) -> jax.Array:
     """Apply the L CV layers (PennyLane ``CVNeuralNetLayers`` order) to a batched ket
-    ``(B, D^M)`` or density matrix ``(B, D^M, D^M)``; the one call site of
-    :func:`hybridcv.fock.circuit.apply_cv_layer` in the package.
+    ``(B, D^M)`` or density matrix ``(B, D^M, D^M)``; the one place the package runs them.
 
     ``eta < 1``: a pure-loss channel of transmissivity ``eta`` on every mode after each layer
     (after the last one only with ``loss_after_last``); a ket becomes a density matrix at the
-    first loss. Returns the final state in whichever layout it ended in.
+    first loss. The layers between two losses (all L without loss) are one gate sequence for
+    :func:`hybridcv.fock.circuit.apply_gates` (``kernel`` as there). Returns the final state in
+    whichever layout it ended in.
     """
     wires = tuple(range(spec.modes))
     mixed = state.ndim == 2 * spec.modes + 1
+    pending: list = []
     for layer in range(spec.layers):
-        p = {n: cv[n][layer] for n in CV_NAMES}
-        applier = apply_to_dm if mixed else apply_to_ket
-        state = apply_cv_layer(state, p, wires, spec.cutoff, spec.dtype, applier)
+        pending += cv_layer_gates({n: cv[n][layer] for n in CV_NAMES}, wires, spec.cutoff,
+                                  spec.dtype)
         if eta < 1.0 and (loss_after_last or layer < spec.layers - 1):
+            state = apply_gates(state, pending, "dm" if mixed else "ket", kernel)
+            pending = []
             if not mixed:
                 state, mixed = ket_to_dm(state), True
             state = apply_loss_all(state, eta)
+    if pending:
+        state = apply_gates(state, pending, "dm" if mixed else "ket", kernel)
     return state
 
 
