@@ -78,8 +78,12 @@ def _x64_set_to(value: bool):
 
 @pytest.fixture
 def x64():
-    """Enable 64-bit JAX for one test only (hybridcv itself never flips global settings)."""
-    yield from _x64_set_to(True)
+    """Enable 64-bit JAX for one test only, with the package's one switch
+    (:func:`hybridcv.fock.x64_for`; hybridcv itself never flips global settings on import)."""
+    from hybridcv.fock.conventions import x64_for
+
+    with x64_for("complex128"):
+        yield
 
 
 @pytest.fixture
