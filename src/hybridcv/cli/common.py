@@ -29,8 +29,7 @@ def add_network_args(p: argparse.ArgumentParser, kind: bool = True) -> None:
     p.add_argument("--dtype", default="complex64", choices=["complex64", "complex128"])
 
 
-def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 10,
-                   gradient: bool = True) -> None:
+def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 10) -> None:
     """``--seeds --first-seed --epochs --lr --batch-size --l1 --gradient``."""
     p.add_argument("--seeds", type=int, default=seeds, help=f"number of seeds (default {seeds})")
     p.add_argument("--first-seed", type=int, default=0, help="seeds are first..first+N-1")
@@ -39,11 +38,10 @@ def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 1
     p.add_argument("--batch-size", type=int, default=32)
     p.add_argument("--l1", type=float, default=0.01,
                    help="L1 coefficient on CV-layer r and a (default 0.01)")
-    if gradient:
-        p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
-                       help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
-                            "hardware-compatible shift rules; much slower in simulation; hybrid "
-                            "networks only: beside them a classical one trains by backprop)")
+    p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
+                   help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
+                        "hardware-compatible shift rules; much slower in simulation; hybrid "
+                        "networks only: beside them a classical one trains by backprop)")
 
 
 def spec_from_args(args: argparse.Namespace, kind: str | None = None):
@@ -121,9 +119,11 @@ def options_from_args(args: argparse.Namespace):
 
 
 # ---- running a study -------------------------------------------------------------------------
-def add_executor_args(p: argparse.ArgumentParser) -> None:
+def add_executor_args(p: argparse.ArgumentParser, compile_cache: bool = False) -> None:
     """Where a command's study runs: in this process (default), on Dask, on SLURM or as one
-    shard of a job array, and whether JAX's persistent compilation cache is used."""
+    shard of a job array, and whether JAX's persistent compilation cache is used: by default
+    with ``compile_cache`` (``--no-compile-cache`` turns it off; ``sweep run``, whose sizes train
+    in several chunks), else only with ``--compile-cache`` (the one-ensemble-per-size commands)."""
     g = p.add_argument_group("executors (every command's training is a resumable study)")
     g.add_argument("--workers", "-w", type=int, metavar="N",
                    help="Dask LocalCluster of N worker processes (with --slurm: N jobs)")
@@ -133,9 +133,14 @@ def add_executor_args(p: argparse.ArgumentParser) -> None:
                    help="join the Dask scheduler described by FILE")
     g.add_argument("--shard", metavar="i/N",
                    help="run only the i-th (0-based) of N deterministic slices of the tasks")
-    g.add_argument("--no-compile-cache", action="store_true",
-                   help="do not use JAX's persistent compilation cache "
-                        "(default: under $HYBRIDCV_CACHE_DIR or ~/.cache/hybridcv)")
+    if compile_cache:
+        g.add_argument("--no-compile-cache", dest="compile_cache", action="store_false",
+                       help="do not use JAX's persistent compilation cache "
+                            "(default: under $HYBRIDCV_CACHE_DIR or ~/.cache/hybridcv)")
+    else:
+        g.add_argument("--compile-cache", dest="compile_cache", action="store_true",
+                       help="use JAX's persistent compilation cache (under $HYBRIDCV_CACHE_DIR "
+                            "or ~/.cache/hybridcv), so a rerun compiles nothing")
     s = p.add_argument_group("SLURM (dask-jobqueue)")
     s.add_argument("--slurm", action="store_true", help="run the workers as SLURM jobs")
     s.add_argument("--queue", metavar="PARTITION", help="SLURM partition")
@@ -188,7 +193,7 @@ def run_study_args(study: Any, args: argparse.Namespace, progress: bool | None,
     executor = executor_of(args)
     slurm = slurm_of(args)
     shard = parse_shard(args.shard) if args.shard else None
-    compile_cache = None if args.no_compile_cache else default_compile_cache()
+    compile_cache = default_compile_cache() if args.compile_cache else None
 
     def on_plan(tasks: list, n_missing: int) -> None:
         print(f"hybridcv: study {study.name!r} -> {study.output}: {n_missing} runs to train "

@@ -89,7 +89,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the file's 'output')")
     add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
-    add_executor_args(r)
+    add_executor_args(r, compile_cache=True)
     o = r.add_argument_group("other")
     o.add_argument("--dry-run", action="store_true",
                    help="print the study and the tasks that would run, train nothing")
