@@ -30,18 +30,21 @@ def time_epochs(cutoff: int, batch: int, a_max: float, repeats: int, dtype: str)
     import jax
     import jax.numpy as jnp
 
+    from hybridcv.fock.conventions import x64_for
+    from hybridcv.models.forward import make_forward
     from hybridcv.models.spec import HybridSpec
     from hybridcv.train.loop import TrainConfig, Trainer
     from hybridcv.train.run import paper_data
 
     if dtype == "complex128":
-        jax.config.update("jax_enable_x64", True)
+        x64_for(dtype).__enter__()  # for the rest of this benchmark process
     spec = HybridSpec(2, 1, cutoff=cutoff, a_max=a_max, dtype=dtype)
     rdt = jnp.float64 if dtype == "complex128" else jnp.float32
     data = paper_data(rdt)
     out = {}
     for grad in ("autodiff", "parameter_shift"):
-        tr = Trainer(spec, TrainConfig(epochs=1, batch_size=batch, gradient=grad), data, a_max)
+        tr = Trainer(spec, TrainConfig(epochs=1, batch_size=batch, gradient=grad), data, a_max,
+                     forward=make_forward(spec, a_max, gradient=grad))
         state = tr.init([0])
         t0 = time.perf_counter()
         compiled = tr._epoch.lower(state, jnp.asarray(True)).compile()

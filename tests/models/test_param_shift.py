@@ -18,6 +18,7 @@ import pytest
 from jax.flatten_util import ravel_pytree
 
 from hybridcv.models import param_shift as ps
+from hybridcv.models.forward import make_forward
 from hybridcv.models.hybrid import encode, hybrid_forward, init_hybrid, quantum_layer
 from hybridcv.models.network import l1_amplitudes
 from hybridcv.models.spec import HybridSpec
@@ -218,7 +219,8 @@ def test_one_epoch_same_parameters(x64):
     data = Data(d.x_train[:40], d.y_train[:40], d.x_val[:16], d.y_val[:16])  # 2 steps
     out, init = {}, None
     for grad in ("autodiff", "parameter_shift"):
-        tr = Trainer(spec, TrainConfig(epochs=1, gradient=grad), data, a_max=A_MAX)
+        tr = Trainer(spec, TrainConfig(epochs=1, gradient=grad), data, a_max=A_MAX,
+                     forward=make_forward(spec, A_MAX, gradient=grad))
         if init is None:  # the same initial state for both (Trainer.init, compiled once)
             init = jax.jit(jax.vmap(tr.init_one))(jax.random.PRNGKey(3)[None])
         state, metrics = tr.epoch(init)
@@ -242,6 +244,9 @@ def test_gradient_option_validation():
     d = paper_data()
     data = Data(d.x_train[:8], d.y_train[:8], d.x_val[:8], d.y_val[:8])
     with pytest.raises(ValueError, match="needs a hybrid spec"):
-        Trainer(ClassicalSpec(2, 1), TrainConfig(gradient="parameter_shift"), data)
+        make_forward(ClassicalSpec(2, 1), None, gradient="parameter_shift")
+    with pytest.raises(ValueError, match="pass its forward function"):  # no silent autodiff
+        Trainer(HybridSpec(1, 1, 3, a_max=A_MAX), TrainConfig(gradient="parameter_shift"), data,
+                a_max=A_MAX)
     with pytest.raises(ValueError, match="amplitude shift must be a finite number > 0"):
         ps.amplitude_rule("displacement", 0.0)

@@ -107,7 +107,7 @@ def auto_bits_chunk(spec: Spec, n_samples: int, n_bits: int, draws: int,
     return max(1, budget // per_bits)
 
 
-def inference_options(options: RunOptions | Mapping[str, Any] | None) -> RunOptions:
+def _inference(options: RunOptions | Mapping[str, Any] | None) -> RunOptions:
     """The options that define the evaluated network (a record's ``options`` dict or
     :class:`~hybridcv.train.options.RunOptions`), without the training-only weight noise."""
     if not isinstance(options, RunOptions):
@@ -193,7 +193,7 @@ def noisy_accuracies(spec: Spec, params: Any, keys: jax.Array, bits: Any, x_trai
                                   group_mask(params, group))
     clean, grid = _grid(spec, None if a_max is None else float(a_max), int(np.shape(x_train)[0]),
                         bits_chunk, params, mask, jnp.asarray(other_bits, jnp.float32), keys,
-                        jnp.asarray(bits_arr, jnp.float32), x, y, inference_options(options))
+                        jnp.asarray(bits_arr, jnp.float32), x, y, _inference(options))
     return np.asarray(clean, np.float64), np.asarray(grid, np.float64)
 
 

@@ -114,8 +114,9 @@ class Trainer:
     ``a_max`` is the resolved encoding amplitude bound of a hybrid spec (ignored for classical
     ones). ``forward(params, x, key) -> Forward`` is the network's forward function
     (:func:`hybridcv.models.make_forward`: plain, lossy, finite-shot or parameter-shift; default
-    the one of ``config.gradient`` on the ideal network). ``param_noise(key, params) -> params``
-    optionally perturbs the parameters the forward pass sees at every training step
+    the plain one, backpropagated). ``config.gradient`` only records which one the run's driver
+    chose: without a ``forward`` it must be ``"autodiff"``. ``param_noise(key, params) ->
+    params`` optionally perturbs the parameters the forward pass sees at every training step
     (noise-aware training, :func:`hybridcv.noise.training_noise`); evaluation uses the clean
     parameters.
     """
@@ -125,7 +126,13 @@ class Trainer:
         self.spec, self.config, self.data, self.a_max = spec, config, data, a_max
         self.optimizer = make_optimizer(config)
         self.param_noise = param_noise
-        self._forward = forward or make_forward(spec, a_max, gradient=config.gradient)
+        if forward is None:
+            if config.gradient != "autodiff":
+                raise ValueError(f"config.gradient={config.gradient!r}: pass its forward "
+                                 f"function, make_forward(spec, a_max, gradient="
+                                 f"{config.gradient!r})")
+            forward = make_forward(spec, a_max)
+        self._forward = forward
         n = int(data.x_train.shape[0])
         self.n_steps = -(-n // config.batch_size)
         self._epoch = jax.jit(jax.vmap(self._epoch_one, in_axes=(0, None)))
