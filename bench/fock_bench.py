@@ -1,15 +1,17 @@
 """Fock-kernel benchmark: jit compile time, steady forward+backward(+Adam) time per batch and
-peak memory for the hybrid network's circuit, with piquasso 8 (the fastest peer) side by side.
+peak memory for the hybrid network's circuit, on both kernels (native C++ and XLA) side by side,
+with piquasso 8 (the fastest peer) on network A.
 
-    python bench/fock_bench.py                 # configs a, b, c; peer on config a if available
+    python bench/fock_bench.py                 # configs a, b, c on both kernels; peer on a
     python bench/fock_bench.py --no-peer       # hybridcv only
-    python bench/fock_bench.py --config a --steps 200
+    python bench/fock_bench.py --config b --kernel native --steps 200
 
 Configs (batch 32, complex64, <x> readout, Dense 8 -> 5M in, Dense M -> 4 out, Adam):
   a: 2 modes, cutoff 11, hybrid encoding + 1 CV layer   (the paper's network A)
   b: 4 modes, cutoff 5,  hybrid encoding + 3 CV layers  (the peers' config B)
   c: 4 modes, cutoff 11, hybrid encoding + 1 CV layer   (memory check: 11^4 amplitudes/sample)
-Each config runs in a fresh subprocess so that its peak RSS is its own.
+Each (config, kernel) runs in a fresh subprocess so that its peak RSS is its own; the runs of one
+invocation alternate kernels config by config, so the ratios compare like with like.
 """
 
 from __future__ import annotations
@@ -27,7 +29,8 @@ CONFIGS = {"a": (2, 1, 11), "b": (4, 3, 5), "c": (4, 1, 11)}
 PEERS = Path(__file__).resolve().parents[1] / ".." / "shared" / "peers"
 
 
-def child(config: str, steps: int, batch: int) -> dict:
+def child(config: str, steps: int, batch: int, kernel: str) -> dict:
+    os.environ["HYBRIDCV_KERNEL"] = kernel
     import jax
     import jax.numpy as jnp
     import numpy as np
@@ -78,7 +81,7 @@ def child(config: str, steps: int, batch: int) -> dict:
         "compile_s": compile_s, "step_ms_median": 1e3 * float(np.median(times)),
         "step_ms_mean": 1e3 * float(np.mean(times)), "forward_ms": 1e3 * fwd_s,
         "peak_rss_mib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "jax": jax.__version__, "device": str(jax.devices()[0]),
+        "jax": jax.__version__, "device": str(jax.devices()[0]), "kernel": kernel,
     }
 
 
@@ -105,33 +108,42 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__,
                                  formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--config", choices=sorted(CONFIGS), action="append")
+    ap.add_argument("--kernel", choices=["native", "xla"], action="append",
+                    help="kernels to run (default both)")
     ap.add_argument("--steps", type=int, default=100)
     ap.add_argument("--batch", type=int, default=32)
     ap.add_argument("--no-peer", action="store_true")
     ap.add_argument("--child", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    kernels = args.kernel or ["native", "xla"]
     if args.child:
-        print(json.dumps(child(args.config[0], args.steps, args.batch)))
+        print(json.dumps(child(args.config[0], args.steps, args.batch, kernels[0])))
         return
     results = []
     for cfg in args.config or sorted(CONFIGS):
         steps = args.steps if cfg != "c" else max(5, args.steps // 10)
-        out = subprocess.run([sys.executable, __file__, "--child", "--config", cfg, "--steps",
-                              str(steps), "--batch", str(args.batch)], capture_output=True,
-                             text=True, check=True)
-        r = json.loads(out.stdout.strip().splitlines()[-1])
-        results.append(r)
-        print(f"hybridcv {cfg}: M={r['modes']} L={r['layers']} D={r['cutoff']} batch "
-              f"{r['batch']}: compile {r['compile_s']:.2f} s, step (fwd+bwd+Adam) "
-              f"{r['step_ms_median']:.3f} ms median, forward {r['forward_ms']:.3f} ms, "
-              f"peak RSS {r['peak_rss_mib']:.0f} MiB", flush=True)
+        for kernel in kernels:
+            out = subprocess.run([sys.executable, __file__, "--child", "--config", cfg, "--steps",
+                                  str(steps), "--batch", str(args.batch), "--kernel", kernel],
+                                 capture_output=True, text=True, check=True)
+            r = json.loads(out.stdout.strip().splitlines()[-1])
+            results.append(r)
+            print(f"hybridcv {cfg} [{kernel}]: M={r['modes']} L={r['layers']} D={r['cutoff']} "
+                  f"batch {r['batch']}: compile {r['compile_s']:.2f} s, step (fwd+bwd+Adam) "
+                  f"{r['step_ms_median']:.3f} ms median, forward {r['forward_ms']:.3f} ms, "
+                  f"peak RSS {r['peak_rss_mib']:.0f} MiB", flush=True)
+        by_kernel = {r["kernel"]: r for r in results if r["config"] == cfg}
+        if len(by_kernel) == 2:
+            print(f"ratio {cfg}: xla / native = "
+                  f"{by_kernel['xla']['step_ms_median'] / by_kernel['native']['step_ms_median']:.2f}x "
+                  "per step", flush=True)
     if not args.no_peer and (args.config is None or "a" in args.config):
         peer = run_peer("a")
         if peer:
-            ours = next(r for r in results if r["config"] == "a")
-            print(f"peer a: {peer['peer']}: step {peer['step_ms']:.3f} ms, first epoch "
-                  f"(compile) {peer['first_epoch_s']:.1f} s; ratio peer/hybridcv = "
-                  f"{peer['step_ms'] / ours['step_ms_median']:.2f}x")
+            for ours in (r for r in results if r["config"] == "a"):
+                print(f"peer a: {peer['peer']}: step {peer['step_ms']:.3f} ms, first epoch "
+                      f"(compile) {peer['first_epoch_s']:.1f} s; ratio peer/hybridcv "
+                      f"[{ours['kernel']}] = {peer['step_ms'] / ours['step_ms_median']:.2f}x")
     Path("bench-results.json").write_text(json.dumps(results, indent=1))
 
 

@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from collections.abc import Sequence
 
@@ -59,14 +60,59 @@ def build_parser() -> argparse.ArgumentParser:
         epilog=EPILOG,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    parser.add_argument("--version", action=_VersionAction,
+                        help="print the version and the active Fock kernel, then exit")
     subparsers = parser.add_subparsers(
         dest="command", metavar="COMMAND", title="commands", required=True
     )
     for name in COMMANDS:
         module = importlib.import_module(f"hybridcv.cli.{name}")
         module.register(subparsers)
+    for leaf in _leaf_parsers(parser):
+        leaf.add_argument("--kernel", default=None, choices=["auto", "native", "xla"],
+                          help="Fock kernel: auto (default; the native CPU kernel when built, "
+                               "XLA on a GPU), native or xla; also $HYBRIDCV_KERNEL")
     return parser
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: the package version and the kernel a run would use (imports JAX)."""
+
+    def __init__(self, option_strings, dest=argparse.SUPPRESS, default=argparse.SUPPRESS,
+                 help=None):
+        super().__init__(option_strings, dest=dest, default=default, nargs=0, help=help)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        from hybridcv.fock.kernel import kernel_summary
+
+        parser.exit(message=f"{PROG} {__version__}\n{kernel_summary()}\n")
+
+
+def _leaf_parsers(parser: argparse.ArgumentParser) -> list[argparse.ArgumentParser]:
+    """Every parser of a runnable command (the leaves of the subcommand tree)."""
+    subs = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
+    if not subs:
+        return [parser]
+    return [leaf for a in subs for p in a.choices.values() for leaf in _leaf_parsers(p)]
+
+
+def _select_kernel(args: argparse.Namespace) -> None:
+    """``--kernel`` becomes ``$HYBRIDCV_KERNEL`` for this process and its workers; a kernel that
+    cannot run here is bad input (exit 2) before any work starts."""
+    from hybridcv.fock.kernel import ENV_VAR, check_kernel
+
+    kernel = getattr(args, "kernel", None)
+    check_kernel(kernel)  # also validates $HYBRIDCV_KERNEL when no flag is given
+    if kernel is None:
+        return
+    if kernel == "native":
+        from hybridcv.fock.kernel import resolve_kernel
+
+        try:
+            resolve_kernel(kernel)
+        except RuntimeError as exc:
+            raise ValueError(str(exc)) from None
+    os.environ[ENV_VAR] = kernel
 
 
 def _one_line(exc: BaseException) -> str:
@@ -95,6 +141,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # --help, --version and usage errors (code 2)
         return _exit_code(exc.code)
     try:
+        _select_kernel(args)
         return int(args.func(args))
     except EXPECTED_ERRORS as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)

@@ -62,10 +62,10 @@ def _warn_fallback() -> None:
 
 def kernel_summary(kernel: str | None = None) -> str:
     """One line for ``hybridcv --version`` and run records: the active kernel and why."""
-    name = check_kernel(kernel)
     try:
+        name = check_kernel(kernel)
         active = resolve_kernel(name)
-    except RuntimeError as exc:
+    except (RuntimeError, ValueError) as exc:
         return f"kernel: unavailable ({exc})"
     return (f"kernel: {active} (requested {name}; native kernel {native_status()}; JAX backend "
             f"{jax.default_backend()})")

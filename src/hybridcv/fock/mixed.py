@@ -321,7 +321,7 @@ def run_mixed_ops(state: jax.Array, ops: list[Op], cutoff: int, dtype,
     return state
 
 
-def simulate_mixed(parsed, params, n_modes: int, cutoff: int, dtype):
+def simulate_mixed(parsed, params, n_modes: int, cutoff: int, dtype, kernel: str | None = None):
     """Back end of :func:`hybridcv.fock.simulate` for circuits with a ``LossChannel``.
 
     The circuit runs on the ket up to the first loss (cheaper), then on the density matrix.
@@ -334,8 +334,8 @@ def simulate_mixed(parsed, params, n_modes: int, cutoff: int, dtype):
 
     ops = expand(parsed, params)
     first = next(i for i, op in enumerate(ops) if op.gate == LOSS_GATE)
-    ket = run_ops(vacuum(n_modes, cutoff, 1, dtype), ops[:first], cutoff, dtype)
-    dm = run_mixed_ops(ket_to_dm(ket), ops[first:], cutoff, dtype)
+    ket = run_ops(vacuum(n_modes, cutoff, 1, dtype), ops[:first], cutoff, dtype, kernel=kernel)
+    dm = run_mixed_ops(ket_to_dm(ket), ops[first:], cutoff, dtype, kernel)
     out = _mixed_outputs(dm)
     mom = {k: np.asarray(v) for k, v in out["moments"].items()}
     return SimulationResult(

@@ -82,6 +82,10 @@ def _check_gates(state: jax.Array, gates: Sequence[tuple]) -> tuple[int, int, in
     n_modes, cutoff, batch = state.ndim - 1, state.shape[1], state.shape[0]
     if any(s != cutoff for s in state.shape[1:]):
         raise ValueError(f"every mode axis of the ket must have the same cutoff: {state.shape}")
+    if batch == 1:  # a batch-1 ket broadcasts against per-sample gates of one common batch
+        sizes = {a.shape[0] for k, _, a in gates
+                 if k in GATE_KINDS and a.ndim == GATE_KINDS[k][1] + 1 and a.shape[0] != 1}
+        batch = sizes.pop() if len(sizes) == 1 else batch
     for i, (kind, modes, arr) in enumerate(gates):
         if kind not in GATE_KINDS:
             raise ValueError(f"gate {i}: kind {kind!r} not in {sorted(GATE_KINDS)}")
@@ -124,8 +128,7 @@ def apply_gates_native(state: jax.Array, gates: Sequence[tuple]) -> jax.Array:
             arr = arr[0]
         per_sample.append(ps)
         arrays.append(arr)
-    if any(per_sample) and batch == 1:
-        batch = next(a.shape[0] for a, ps in zip(arrays, per_sample, strict=True) if ps)
+    if state.shape[0] != batch:
         state = jnp.broadcast_to(state, (batch,) + state.shape[1:])
     if not gates:
         return state

@@ -193,14 +193,16 @@ def _to_arrays(parsed, rdt) -> list:
     return out
 
 
-def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64) -> SimulationResult:
+def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
+             kernel: str | None = None) -> SimulationResult:
     """Simulate ``ops`` from the vacuum on ``n_modes`` modes with a per-mode Fock ``cutoff``.
 
     Gates are the exact truncated matrix elements; the state is never renormalised. Returns the
     final ket (or, when a ``LossChannel`` appears, the density matrix), its trace ``norm`` and per
     mode ``quad_x``, ``quad_p`` (hbar = 2), ``mean_photon`` and the variances, none divided by the
     trace (shared/reference/README.md). ``dtype``: ``complex64`` (default) or ``complex128``
-    (requires ``jax_enable_x64``).
+    (requires ``jax_enable_x64``). ``kernel``: ``"auto"``, ``"native"`` or ``"xla"``
+    (:mod:`hybridcv.fock.kernel`; ``None`` = the process default).
     """
     n_modes = check_positive_int("n_modes", n_modes)
     cutoff = check_cutoff(cutoff)
@@ -211,10 +213,12 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64) ->
     if any(g == LOSS_GATE for g, _, _ in parsed):
         from hybridcv.fock.mixed import simulate_mixed
 
-        return simulate_mixed(parsed, params, n_modes, cutoff, dtype)
-    # Op by op: every gate builder and contraction is jitted per (cutoff, dtype), so a new
-    # circuit costs no fresh compilation of the whole graph.
-    ket = run_ops(vacuum(n_modes, cutoff, 1, dtype), expand(parsed, params), cutoff, dtype)
+        return simulate_mixed(parsed, params, n_modes, cutoff, dtype, kernel)
+    # Eager: every gate builder is jitted per (cutoff, dtype) and the gates run as one sequence
+    # (one native-kernel call, or one jitted contraction per gate), so a new circuit costs no
+    # fresh compilation of the whole graph.
+    ket = run_ops(vacuum(n_modes, cutoff, 1, dtype), expand(parsed, params), cutoff, dtype,
+                  kernel=kernel)
     norm, moments = _pure_outputs(ket, n_modes)
     ket = ket[0]
     qx, qp, n_mean, vx, vp, vn = (np.asarray(m) for m in moments)

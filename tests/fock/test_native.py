@@ -1,0 +1,259 @@
+"""The native CPU kernel against the pure-JAX (XLA) path: forward, gradients, vmap, layouts,
+checkpointed backward, threads, bad input, and reference cases on both kernels.
+
+Tolerances (issue 11): <= 1e-5 relative in complex64, <= 1e-12 in complex128.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from hybridcv.fock import gates, simulate
+from hybridcv.fock.apply import apply_to_ket
+from hybridcv.fock.circuit import Gate, apply_gates
+from hybridcv.fock.kernel import check_kernel, resolve_kernel
+from hybridcv.fock.native import apply_gates_native, native_available
+
+pytestmark = pytest.mark.skipif(not native_available(), reason="native kernel not built")
+
+TOL = {jnp.complex64: 1e-5, jnp.complex128: 1e-12}
+
+
+def _random_gates(rng, modes: int, cutoff: int, n: int, batch: int, dtype, ps_prob=0.3):
+    """A random circuit of every gate kind, shared or per-sample, on random modes in any order."""
+    rdt = gates.real_dtype(dtype)
+    out = []
+    for _ in range(n):
+        kind = rng.choice(["matrix", "diag", "blocks"] if modes > 1 else ["matrix", "diag"])
+        shape = (batch,) if rng.random() < ps_prob else ()
+
+        def u(lo, hi, shape=shape):
+            return jnp.asarray(rng.uniform(lo, hi, shape), rdt)
+
+        if kind == "matrix":
+            arr = (gates.displacement(u(0, 0.6), u(0, 6.3), cutoff, dtype)
+                   @ gates.squeezing(u(0, 0.4), u(0, 6.3), cutoff, dtype))
+            out.append(Gate("matrix", (int(rng.integers(modes)),), arr))
+        elif kind == "diag":
+            arr = gates.kerr_diag(u(0, 6.3), cutoff, dtype) * gates.rotation_diag(u(0, 6.3),
+                                                                                 cutoff, dtype)
+            out.append(Gate("diag", (int(rng.integers(modes)),), arr))
+        else:
+            a, b = (int(m) for m in rng.choice(modes, 2, replace=False))
+            arr = gates.beamsplitter_blocks(u(0, 3.2), u(0, 6.3), cutoff, dtype)
+            out.append(Gate("blocks", (a, b), arr))
+    return out
+
+
+def _random_ket(rng, modes, cutoff, batch, dtype):
+    shape = (batch,) + (cutoff,) * modes
+    return jnp.asarray(rng.normal(size=shape) + 1j * rng.normal(size=shape), dtype)
+
+
+def _xla(state, gate_list):
+    for g in gate_list:
+        state = apply_to_ket(state, g.kind, g.array, g.modes)
+    return state
+
+
+def _rel(a, b) -> float:
+    a, b = np.asarray(a), np.asarray(b)
+    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-30))
+
+
+def _loss(fn, state, arrays, gate_list, weights):
+    out = fn(state, [g._replace(array=a) for g, a in zip(gate_list, arrays, strict=True)])
+    return jnp.sum(jnp.abs(out) ** 2 * weights) + jnp.real(jnp.sum(out * (0.3 - 0.7j)))
+
+
+SIZES = [(1, 2, 3), (1, 12, 5), (2, 7, 17), (2, 12, 32), (3, 4, 9), (3, 12, 2), (4, 6, 20),
+         (5, 3, 8), (5, 4, 3)]
+
+
+@pytest.mark.parametrize("modes,cutoff,batch", SIZES)
+def test_random_circuits_forward_and_gradients_complex64(modes, cutoff, batch):
+    rng = np.random.default_rng(100 * modes + cutoff)
+    dtype = jnp.complex64
+    gl = _random_gates(rng, modes, cutoff, 10, batch, dtype)
+    state = _random_ket(rng, modes, cutoff, batch, dtype)
+    assert _rel(apply_gates_native(state, gl), _xla(state, gl)) < TOL[dtype]
+    weights = jnp.asarray(rng.random(state.shape), jnp.float32)
+    arrays = [g.array for g in gl]
+    grad = jax.grad(_loss, argnums=(1, 2))
+    got = grad(apply_gates_native, state, arrays, gl, weights)
+    want = grad(_xla, state, arrays, gl, weights)
+    for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want), strict=True):
+        assert g.shape == w.shape and g.dtype == w.dtype
+        assert _rel(g, w) < TOL[dtype]
+
+
+@pytest.mark.parametrize("modes,cutoff,batch", [(1, 9, 4), (2, 11, 6), (3, 5, 7), (4, 4, 3)])
+def test_random_circuits_complex128(modes, cutoff, batch, x64):
+    rng = np.random.default_rng(7 * modes + cutoff)
+    dtype = jnp.complex128
+    gl = _random_gates(rng, modes, cutoff, 12, batch, dtype, ps_prob=0.5)
+    state = _random_ket(rng, modes, cutoff, batch, dtype)
+    assert _rel(apply_gates_native(state, gl), _xla(state, gl)) < TOL[dtype]
+    weights = jnp.asarray(rng.random(state.shape))
+    arrays = [g.array for g in gl]
+    grad = jax.grad(_loss, argnums=(1, 2))
+    got = grad(apply_gates_native, state, arrays, gl, weights)
+    want = grad(_xla, state, arrays, gl, weights)
+    for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want), strict=True):
+        assert _rel(g, w) < TOL[dtype]
+
+
+def _param_circuit(theta, x, modes=3, cutoff=6, kernel="native"):
+    """A circuit whose gates are built from parameters (theta shared, x per sample)."""
+    dt = jnp.complex128 if theta.dtype == jnp.float64 else jnp.complex64
+    gl = [
+        Gate("blocks", (0, 2), gates.beamsplitter_blocks(theta[0], theta[1], cutoff, dt)),
+        Gate("matrix", (1,), gates.displacement(x, theta[2], cutoff, dt)),
+        Gate("diag", (2,), gates.kerr_diag(theta[3], cutoff, dt)),
+        Gate("matrix", (0,), gates.squeezing(theta[4], x, cutoff, dt)),
+        Gate("blocks", (2, 1), gates.beamsplitter_blocks(theta[5], x, cutoff, dt)),
+    ]
+    state = jnp.zeros((1,) + (cutoff,) * modes, dt).at[(0,) * (modes + 1)].set(1)
+    out = apply_gates(state, gl, kernel=kernel)
+    return jnp.sum(jnp.abs(out[:, 1]) ** 2) + jnp.sum(jnp.real(out[:, 0, 1, 2]))
+
+
+def test_parameter_gradients_match_finite_differences(x64):
+    rng = np.random.default_rng(3)
+    theta = jnp.asarray(rng.uniform(0.1, 1.0, 6))
+    x = jnp.asarray(rng.uniform(0.0, 0.5, 4))
+    g_native = jax.grad(_param_circuit, argnums=(0, 1))(theta, x)
+    g_xla = jax.grad(lambda t, v: _param_circuit(t, v, kernel="xla"), argnums=(0, 1))(theta, x)
+    for a, b in zip(g_native, g_xla, strict=True):
+        assert _rel(a, b) < 1e-12
+    h = 1e-6
+    for i in range(6):
+        e = jnp.zeros(6).at[i].set(h)
+        fd = (_param_circuit(theta + e, x) - _param_circuit(theta - e, x)) / (2 * h)
+        assert abs(float(fd) - float(g_native[0][i])) < 1e-7
+    for i in range(4):
+        e = jnp.zeros(4).at[i].set(h)
+        fd = (_param_circuit(theta, x + e) - _param_circuit(theta, x - e)) / (2 * h)
+        assert abs(float(fd) - float(g_native[1][i])) < 1e-7
+
+
+def test_vmap_over_an_ensemble_equals_a_loop():
+    rng = np.random.default_rng(5)
+    thetas = jnp.asarray(rng.uniform(0.1, 1.0, (3, 6)), jnp.float32)
+    x = jnp.asarray(rng.uniform(0.0, 0.5, 4), jnp.float32)
+    val = jax.vmap(lambda t: _param_circuit(t, x))(thetas)
+    grads = jax.jit(jax.vmap(jax.grad(lambda t: _param_circuit(t, x))))(thetas)
+    for i in range(3):
+        assert _rel(val[i], _param_circuit(thetas[i], x, kernel="xla")) < 1e-5
+        want = jax.grad(lambda t: _param_circuit(t, x, kernel="xla"))(thetas[i])
+        assert _rel(grads[i], want) < 1e-5
+
+
+def test_nested_vmap_and_vmapped_ket():
+    rng = np.random.default_rng(8)
+    gl = _random_gates(rng, 2, 5, 6, 4, jnp.complex64, ps_prob=0.5)
+    kets = _random_ket(rng, 2, 5, 3 * 4, jnp.complex64).reshape(3, 4, 5, 5)
+    got = jax.vmap(lambda k: apply_gates_native(k, gl))(kets)
+    for i in range(3):
+        assert _rel(got[i], _xla(kets[i], gl)) < 1e-5
+    scales = jnp.asarray([1.0, 0.5], jnp.complex64)
+    got2 = jax.vmap(jax.vmap(lambda k, s: apply_gates_native(
+        k, [g._replace(array=g.array * s) for g in gl]), (0, None)), (None, 0))(kets, scales)
+    assert got2.shape == (2, 3, 4, 5, 5)
+    want = _xla(kets[1], [g._replace(array=g.array * scales[0]) for g in gl])
+    assert _rel(got2[0, 1], want) < 1e-5
+
+
+def test_density_matrix_layout_matches_xla():
+    rng = np.random.default_rng(9)
+    gl = _random_gates(rng, 2, 5, 8, 3, jnp.complex64)
+    ket = _random_ket(rng, 2, 5, 3, jnp.complex64)
+    dm = ket[:, :, :, None, None] * jnp.conj(ket)[:, None, None, :, :]
+    got = apply_gates(dm, gl, layout="dm", kernel="native")
+    want = apply_gates(dm, gl, layout="dm", kernel="xla")
+    assert _rel(got, want) < 1e-5
+    out = apply_gates(ket, gl, kernel="native")
+    assert _rel(got, out[:, :, :, None, None] * jnp.conj(out)[:, None, None, :, :]) < 1e-5
+
+
+def test_checkpointed_backward_and_thread_counts_agree(monkeypatch):
+    rng = np.random.default_rng(11)
+    gl = _random_gates(rng, 3, 6, 12, 40, jnp.complex64)
+    state = _random_ket(rng, 3, 6, 40, jnp.complex64)
+    weights = jnp.asarray(rng.random(state.shape), jnp.float32)
+    arrays = [g.array for g in gl]
+    want = jax.grad(_loss, argnums=(1, 2))(_xla, state, arrays, gl, weights)
+    for env in ({"HYBRIDCV_NATIVE_TAPE_MB": "1"}, {"HYBRIDCV_NATIVE_THREADS": "1"},
+                {"HYBRIDCV_NATIVE_THREADS": "2"}):
+        with monkeypatch.context() as m:
+            for k, v in env.items():
+                m.setenv(k, v)
+            got = jax.grad(_loss, argnums=(1, 2))(apply_gates_native, state, arrays, gl, weights)
+        for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want),
+                        strict=True):
+            assert _rel(g, w) < 1e-5, env
+
+
+def test_batch_one_ket_broadcasts_against_per_sample_gates():
+    rng = np.random.default_rng(12)
+    gl = _random_gates(rng, 2, 4, 5, 6, jnp.complex64, ps_prob=1.0)
+    ket = _random_ket(rng, 2, 4, 1, jnp.complex64)
+    got = apply_gates_native(ket, gl)
+    assert got.shape == (6, 4, 4)
+    assert _rel(got, _xla(ket, gl)) < 1e-5
+
+
+@pytest.mark.parametrize("bad,match", [
+    (lambda k, d: apply_gates_native(k.real, [Gate("diag", (0,), d)]), "complex64 or complex128"),
+    (lambda k, d: apply_gates_native(k, [Gate("diag", (2,), d)]), "modes"),
+    (lambda k, d: apply_gates_native(k, [Gate("blocks", (0, 0), jnp.zeros((7, 4, 4)))]), "modes"),
+    (lambda k, d: apply_gates_native(k, [Gate("matrix", (0,), jnp.eye(5))]), "shape"),
+    (lambda k, d: apply_gates_native(k, [Gate("diag", (0,), jnp.ones((3, 4)))]), "batch"),
+    (lambda k, d: apply_gates_native(k, [Gate("swap", (0,), d)]), "kind"),
+    (lambda k, d: apply_gates_native(k[..., :3], [Gate("diag", (0,), d)]), "same cutoff"),
+])
+def test_bad_input_is_rejected_before_the_kernel(bad, match):
+    ket = jnp.ones((2, 4, 4), jnp.complex64)
+    with pytest.raises((ValueError, TypeError), match=match):
+        bad(ket, jnp.ones(4, jnp.complex64))
+
+
+def test_kernel_switch(monkeypatch):
+    assert resolve_kernel("xla") == "xla"
+    assert resolve_kernel("native") == "native"
+    assert resolve_kernel("auto") == "native"
+    monkeypatch.setenv("HYBRIDCV_KERNEL", "xla")
+    assert resolve_kernel() == "xla"
+    monkeypatch.setenv("HYBRIDCV_KERNEL", "fast")
+    with pytest.raises(ValueError, match="HYBRIDCV_KERNEL must be one of auto, native, xla"):
+        check_kernel(None)
+    with pytest.raises(ValueError, match="kernel must be one of"):
+        check_kernel("gpu")
+
+
+def _ket_of(outputs: dict) -> np.ndarray:
+    re, im = np.array(outputs["ket_real"]), np.array(outputs["ket_imag"])
+    return np.reshape(re + 1j * im, outputs["ket_shape"])
+
+
+# The whole suite runs once per kernel in CI (.ci/run), so every reference case is checked on
+# both there; here a tenth of them run on both kernels in one process.
+@pytest.mark.parametrize("kernel", ["native", "xla"])
+def test_pure_reference_cases_on_both_kernels(pure_cases, kernel, x64):
+    for case in pure_cases[::10]:
+        res = simulate(case["ops"], case["n_modes"], case["cutoff"], jnp.complex128,
+                       kernel=kernel)
+        assert np.abs(res.ket - _ket_of(case["outputs"])).max() < 1e-10, case["id"]
+
+
+@pytest.mark.parametrize("kernel", ["native", "xla"])
+def test_loss_reference_cases_on_both_kernels(loss_cases, kernel, x64):
+    for case in loss_cases[::10]:
+        res = simulate(case["ops"], case["n_modes"], case["cutoff"], jnp.complex128,
+                       kernel=kernel)
+        out = case["outputs"]
+        assert abs(res.norm - out["trace"]) < 1e-9, case["id"]
+        assert np.abs(res.quad_x - np.asarray(out["quad_x_mean"])).max() < 1e-9, case["id"]
