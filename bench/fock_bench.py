@@ -134,9 +134,8 @@ def main() -> None:
                   f"peak RSS {r['peak_rss_mib']:.0f} MiB", flush=True)
         by_kernel = {r["kernel"]: r for r in results if r["config"] == cfg}
         if len(by_kernel) == 2:
-            print(f"ratio {cfg}: xla / native = "
-                  f"{by_kernel['xla']['step_ms_median'] / by_kernel['native']['step_ms_median']:.2f}x "
-                  "per step", flush=True)
+            ratio = by_kernel["xla"]["step_ms_median"] / by_kernel["native"]["step_ms_median"]
+            print(f"ratio {cfg}: xla / native = {ratio:.2f}x per step", flush=True)
     if not args.no_peer and (args.config is None or "a" in args.config):
         peer = run_peer("a")
         if peer:
