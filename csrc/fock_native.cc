@@ -36,6 +36,7 @@
 #include <functional>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -61,7 +62,14 @@ struct GateDesc {
   int64_t part_off = 0;       // offset (doubles) of this gate's shared cotangent partials
   int64_t sa = 0;             // row stride of the first mode (diagonals)
   const std::vector<int64_t>* bases = nullptr;  // dense gates: base rows (tile_ops.h, Block)
-  std::vector<Block> blocks;                    // dense gates: their blocks
+  const Block* blocks = nullptr;                // dense gates: their blocks
+  int64_t nblocks = 0;
+};
+
+// Bases, offsets and blocks of a plan; shared by the copies of a cached plan.
+struct PlanStore {
+  std::vector<std::unique_ptr<std::vector<int64_t>>> ints;
+  std::vector<std::unique_ptr<std::vector<Block>>> blocks;
 };
 
 struct Plan {
@@ -69,7 +77,7 @@ struct Plan {
   int64_t tpg = 0, ntiles = 0;
   int W = 0;
   std::vector<GateDesc> gates;
-  std::vector<std::unique_ptr<std::vector<int64_t>>> store;  // bases and offsets, shared
+  std::shared_ptr<PlanStore> store = std::make_shared<PlanStore>();
   int64_t ps_size = 0;    // reals per tile for all per-sample gate coefficients
   int64_t part_size = 0;  // doubles per thread slot for shared cotangents
   int64_t acc_size = 0;   // reals: the largest gate cotangent accumulator (core * 2W)
@@ -100,8 +108,8 @@ std::vector<int64_t> rest_rows(int64_t M, int64_t D, int64_t a, int64_t b) {
 }
 
 const std::vector<int64_t>* keep(Plan& P, std::vector<int64_t> v) {
-  P.store.push_back(std::make_unique<std::vector<int64_t>>(std::move(v)));
-  return P.store.back().get();
+  P.store->ints.push_back(std::make_unique<std::vector<int64_t>>(std::move(v)));
+  return P.store->ints.back().get();
 }
 
 // The blocks of a dense gate (tile_ops.h): one D x D block for a single-mode matrix, one block
@@ -116,19 +124,24 @@ void dense_blocks(Plan& P, GateDesc& d, std::map<std::pair<int64_t, int64_t>,
   if (it == bases.end())
     it = bases.emplace(key, keep(P, rest_rows(P.M, D, key.first, key.second))).first;
   d.bases = it->second;
+  auto blocks = std::make_unique<std::vector<Block>>();
   if (d.kind == kMatrix) {
     std::vector<int64_t> off(D);
     for (int64_t i = 0; i < D; ++i) off[i] = i * d.sa;
-    d.blocks.push_back(Block{D, 0, D, keep(P, std::move(off))->data()});
-    return;
+    blocks->push_back(Block{D, 0, D, keep(P, std::move(off))->data()});
+  } else {
+    const int64_t sb = ipow(D, P.M - 1 - d.b);
+    for (int64_t N = 0; N <= 2 * D - 2; ++N) {
+      const int64_t lo = std::max<int64_t>(0, N - D + 1), hi = std::min<int64_t>(N, D - 1);
+      std::vector<int64_t> off;
+      for (int64_t m = lo; m <= hi; ++m) off.push_back(m * d.sa + (N - m) * sb);
+      blocks->push_back(
+          Block{hi - lo + 1, (N * D + lo) * D + lo, D, keep(P, std::move(off))->data()});
+    }
   }
-  const int64_t sb = ipow(D, P.M - 1 - d.b);
-  for (int64_t N = 0; N <= 2 * D - 2; ++N) {
-    const int64_t lo = std::max<int64_t>(0, N - D + 1), hi = std::min<int64_t>(N, D - 1);
-    std::vector<int64_t> off;
-    for (int64_t m = lo; m <= hi; ++m) off.push_back(m * d.sa + (N - m) * sb);
-    d.blocks.push_back(Block{hi - lo + 1, (N * D + lo) * D + lo, D, keep(P, std::move(off))->data()});
-  }
+  d.blocks = blocks->data();
+  d.nblocks = static_cast<int64_t>(blocks->size());
+  P.store->blocks.push_back(std::move(blocks));
 }
 
 ffi::Error make_plan(Plan& P, ffi::DataType dt, const ffi::AnyBuffer& ket, int64_t n_modes,
@@ -181,6 +194,40 @@ ffi::Error make_plan(Plan& P, ffi::DataType dt, const ffi::AnyBuffer& ket, int64
   }
   P.work *= static_cast<double>(P.N);
   (void)dt;
+  return ffi::Error::Success();
+}
+
+// Plans depend only on the attributes and the ket's shape: cache them (a training loop calls the
+// same two programs thousands of times). The cache is bounded; a copy shares the store.
+ffi::Error cached_plan(Plan& P, ffi::DataType dt, const ffi::AnyBuffer& ket, int64_t n_modes,
+                       int64_t cutoff, int64_t batch, ffi::Span<const int64_t> kinds,
+                       ffi::Span<const int64_t> mode_a, ffi::Span<const int64_t> mode_b,
+                       ffi::Span<const int64_t> per_sample, size_t n_arrays, int small_w,
+                       int big_w) {
+  static std::mutex mu;
+  static std::map<std::vector<int64_t>, Plan> cache;
+  std::vector<int64_t> key = {static_cast<int64_t>(dt), n_modes, cutoff, batch,
+                              static_cast<int64_t>(ket.element_count()),
+                              static_cast<int64_t>(n_arrays), small_w, big_w};
+  for (auto span : {kinds, mode_a, mode_b, per_sample}) {
+    key.push_back(static_cast<int64_t>(span.size()));
+    key.insert(key.end(), span.begin(), span.end());
+  }
+  {
+    std::lock_guard<std::mutex> lock(mu);
+    auto it = cache.find(key);
+    if (it != cache.end()) {
+      P = it->second;
+      return ffi::Error::Success();
+    }
+  }
+  if (auto e = make_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
+                         n_arrays, small_w, big_w);
+      e.failure())
+    return e;
+  std::lock_guard<std::mutex> lock(mu);
+  if (cache.size() >= 256) cache.clear();
+  cache.emplace(std::move(key), P);
   return ffi::Error::Success();
 }
 
@@ -285,16 +332,16 @@ template <typename T, int W>
 void apply_gate(const Plan& P, const GateDesc& d, const TileRange& tr, const T* ps, T* dst,
                 const T* src, T* tmp) {
   const T* coef = gate_coef<T, W>(d, tr, ps);
-  const auto nb = static_cast<int64_t>(d.blocks.size());
+  const auto nb = static_cast<int64_t>(d.nblocks);
   const auto nbases = static_cast<int64_t>(d.bases ? d.bases->size() : 0);
   if (d.kind == kDiag) {
     if (d.ps) apply_diag<T, W, true>(dst, src, coef, P.D, d.sa, P.dim);
     else apply_diag<T, W, false>(dst, src, coef, P.D, d.sa, P.dim);
   } else if (d.ps) {
-    apply_dense<T, W, true, false>(dst, src, coef, d.blocks.data(), nb, d.bases->data(), nbases,
+    apply_dense<T, W, true, false>(dst, src, coef, d.blocks, nb, d.bases->data(), nbases,
                                    tmp);
   } else {
-    apply_dense<T, W, false, false>(dst, src, coef, d.blocks.data(), nb, d.bases->data(),
+    apply_dense<T, W, false, false>(dst, src, coef, d.blocks, nb, d.bases->data(),
                                     nbases, tmp);
   }
 }
@@ -326,10 +373,10 @@ void vjp_gate(const Plan& P, const GateDesc& d, const TileRange& tr, const T* ps
     if (d.ps) vjp_diag<T, W, true>(chi, x, coef, P.D, d.sa, P.dim, acc);
     else vjp_diag<T, W, false>(chi, x, coef, P.D, d.sa, P.dim, acc);
   } else {
-    const auto nb = static_cast<int64_t>(d.blocks.size());
+    const auto nb = static_cast<int64_t>(d.nblocks);
     const auto nbases = static_cast<int64_t>(d.bases->size());
-    if (d.ps) vjp_dense<T, W, true>(chi, x, coef, d.blocks.data(), nb, d.bases->data(), nbases, tmp, acc);
-    else vjp_dense<T, W, false>(chi, x, coef, d.blocks.data(), nb, d.bases->data(), nbases, tmp, acc);
+    if (d.ps) vjp_dense<T, W, true>(chi, x, coef, d.blocks, nb, d.bases->data(), nbases, tmp, acc);
+    else vjp_dense<T, W, false>(chi, x, coef, d.blocks, nb, d.bases->data(), nbases, tmp, acc);
   }
   if (d.ps) {
     auto* ct = static_cast<std::complex<T>*>(d.ct);
@@ -521,14 +568,14 @@ ffi::Error Apply(ffi::AnyBuffer ket, ffi::RemainingArgs gates,
   Plan P;
   const auto dt = ket.element_type();
   if (dt == ffi::DataType::C64) {
-    if (auto e = make_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
+    if (auto e = cached_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
                            gates.size(), 4, 16);
         e.failure())
       return e;
     return apply_impl<float, 4, 16>(P, ket, gates, *out, static_cast<int>(threads));
   }
   if (dt == ffi::DataType::C128) {
-    if (auto e = make_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
+    if (auto e = cached_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
                            gates.size(), 2, 8);
         e.failure())
       return e;
@@ -547,7 +594,7 @@ ffi::Error ApplyVjp(ffi::AnyBuffer ket, ffi::AnyBuffer ct_out,
   Plan P;
   const auto dt = ket.element_type();
   if (dt == ffi::DataType::C64) {
-    if (auto e = make_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
+    if (auto e = cached_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
                            gates.size(), 4, 16);
         e.failure())
       return e;
@@ -555,7 +602,7 @@ ffi::Error ApplyVjp(ffi::AnyBuffer ket, ffi::AnyBuffer ct_out,
                                   static_cast<int>(threads), tape_mb);
   }
   if (dt == ffi::DataType::C128) {
-    if (auto e = make_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
+    if (auto e = cached_plan(P, dt, ket, n_modes, cutoff, batch, kinds, mode_a, mode_b, per_sample,
                            gates.size(), 2, 8);
         e.failure())
       return e;

@@ -160,7 +160,12 @@ void vjp_dense(T* chi, const T* x, const T* __restrict coef, const Block* blocks
     for (int64_t m = 0; m < b.cnt; ++m) {
       int64_t p = 0;
       for (; p + P <= b.cnt; p += P) block_grad<T, W, GG, P>(acc, ty, tx, b, m, p);
-      for (; p < b.cnt; ++p) block_grad<T, W, GG, 1>(acc, ty, tx, b, m, p);
+      switch (b.cnt - p) {  // the remainder in one pass (independent accumulators)
+        case 3: block_grad<T, W, GG, 3>(acc, ty, tx, b, m, p); break;
+        case 2: block_grad<T, W, GG, 2>(acc, ty, tx, b, m, p); break;
+        case 1: block_grad<T, W, GG, 1>(acc, ty, tx, b, m, p); break;
+        default: break;
+      }
     }
     block_product<T, W, PS, true, GG>(chi, ty, base, b, c);
   };
