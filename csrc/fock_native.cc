@@ -7,7 +7,7 @@
 // Attributes: n_modes, cutoff, batch (the innermost batch B of the ket), threads (0 = all
 // hardware threads), tape_mb (per-thread memory for the backward tape), and one entry per gate
 // in the int64 arrays kinds (0 matrix (D,D), 1 diagonal (D,), 2 photon-number blocks
-// (2D-1,D,D)), mode_a, mode_b (-1 for one-mode gates), per_sample (0/1).
+// (2D-1,D,D), 3 a (D,D) matrix that couples only photon numbers of equal parity), mode_a, mode_b (-1 for one-mode gates), per_sample (0/1).
 //
 // Shapes: the ket is (..., B, D, ..., D) with any leading (vmapped) axes: N samples in O = N / B
 // groups. A shared gate has O copies (one per group, leading axes (..., 1, core)); a per-sample
@@ -50,7 +50,7 @@ namespace ffi = xla::ffi;
 namespace hcv {
 namespace {
 
-enum Kind : int64_t { kMatrix = 0, kDiag = 1, kBlocks = 2 };
+enum Kind : int64_t { kMatrix = 0, kDiag = 1, kBlocks = 2, kParity = 3 };
 
 struct GateDesc {
   int64_t kind = 0, a = 0, b = -1;
@@ -91,7 +91,7 @@ int64_t ipow(int64_t b, int64_t e) {
 }
 
 int64_t core_size(int64_t kind, int64_t D) {
-  return kind == kMatrix ? D * D : kind == kDiag ? D : (2 * D - 1) * D * D;
+  return kind == kMatrix || kind == kParity ? D * D : kind == kDiag ? D : (2 * D - 1) * D * D;
 }
 
 ffi::Error invalid(const std::string& msg) {
@@ -128,7 +128,14 @@ void dense_blocks(Plan& P, GateDesc& d, std::map<std::pair<int64_t, int64_t>,
   if (d.kind == kMatrix) {
     std::vector<int64_t> off(D);
     for (int64_t i = 0; i < D; ++i) off[i] = i * d.sa;
-    blocks->push_back(Block{D, 0, D, keep(P, std::move(off))->data()});
+    blocks->push_back(Block{D, 0, D, 1, keep(P, std::move(off))->data()});
+  } else if (d.kind == kParity) {  // even rows with even columns, odd with odd
+    for (int64_t par = 0; par < 2 && par < D; ++par) {
+      std::vector<int64_t> off;
+      for (int64_t i = par; i < D; i += 2) off.push_back(i * d.sa);
+      const auto cnt = static_cast<int64_t>(off.size());
+      blocks->push_back(Block{cnt, par * D + par, 2 * D, 2, keep(P, std::move(off))->data()});
+    }
   } else {
     const int64_t sb = ipow(D, P.M - 1 - d.b);
     for (int64_t N = 0; N <= 2 * D - 2; ++N) {
@@ -136,7 +143,7 @@ void dense_blocks(Plan& P, GateDesc& d, std::map<std::pair<int64_t, int64_t>,
       std::vector<int64_t> off;
       for (int64_t m = lo; m <= hi; ++m) off.push_back(m * d.sa + (N - m) * sb);
       blocks->push_back(
-          Block{hi - lo + 1, (N * D + lo) * D + lo, D, keep(P, std::move(off))->data()});
+          Block{hi - lo + 1, (N * D + lo) * D + lo, D, 1, keep(P, std::move(off))->data()});
     }
   }
   d.blocks = blocks->data();
@@ -175,7 +182,7 @@ ffi::Error make_plan(Plan& P, ffi::DataType dt, const ffi::AnyBuffer& ket, int64
     d.a = mode_a[g];
     d.b = mode_b[g];
     d.ps = per_sample[g] != 0;
-    if (d.kind < 0 || d.kind > 2) return invalid("unknown gate kind " + std::to_string(d.kind));
+    if (d.kind < 0 || d.kind > 3) return invalid("unknown gate kind " + std::to_string(d.kind));
     if (d.a < 0 || d.a >= P.M) return invalid("gate mode out of range");
     if (d.kind == kBlocks && (d.b < 0 || d.b >= P.M || d.b == d.a))
       return invalid("a two-mode gate needs two distinct modes");

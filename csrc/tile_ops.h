@@ -36,15 +36,17 @@ struct Coef {
 
 // A dense gate is a set of *blocks*. A block couples `cnt` rows of the state, the rows at offsets
 // off[0..cnt) from a base row, for every base row of a list; its output row m is
-//   psi'[base + off[m]] = sum_p c[e0 + m * ld + p] psi[base + off[p]]
-// (the transpose reads c[e0 + p * ld + m]). A single-mode matrix on a mode of stride S is one
-// block (cnt = D, off[i] = i S, ld = D) over the D^(M-1) bases with that digit zero; a two-mode
+//   psi'[base + off[m]] = sum_p c[e0 + m * ldm + p * ldp] psi[base + off[p]]
+// (the transpose reads c[e0 + p * ldm + m * ldp]). A single-mode matrix on a mode of stride S is
+// one block (cnt = D, off[i] = i S, ldm = D, ldp = 1) over the D^(M-1) bases with that digit
+// zero, or two (the even and the odd photon numbers, ldm = 2D, ldp = 2) for a matrix that only
+// couples numbers of equal parity (a squeezer, times diagonals); a two-mode
 // photon-number-block gate has one block per total photon number N (the rows (m, N-m) inside
 // the cutoff) over the D^(M-2) bases of the other modes. Bases are taken G at a time: each
 // coefficient is loaded once for G bases and the 2G accumulators are independent, so the FMA
 // units, not their latency, set the pace.
 struct Block {
-  int64_t cnt = 0, e0 = 0, ld = 0;
+  int64_t cnt = 0, e0 = 0, ldm = 0, ldp = 1;
   const int64_t* off = nullptr;
 };
 
@@ -61,7 +63,7 @@ inline void gather_rows(T* __restrict tmp, const T* src, const int64_t* base, co
 template <typename T, int W, bool PS, bool TR, int G>
 inline void block_product(T* dst, const T* __restrict x, const int64_t* base, const Block& b,
                           const Coef<T, W, PS>& c) {
-  const int64_t cnt = b.cnt, sm = TR ? 1 : b.ld, sp = TR ? b.ld : 1;
+  const int64_t cnt = b.cnt, sm = TR ? b.ldp : b.ldm, sp = TR ? b.ldm : b.ldp;
   for (int64_t m = 0; m < cnt; ++m) {
     T ar[G][W] = {}, ai[G][W] = {};
     for (int64_t p = 0; p < cnt; ++p) {
@@ -111,7 +113,7 @@ void apply_dense(T* dst, const T* src, const T* __restrict coef, const Block* bl
   }
 }
 
-// Cotangent accumulation for G gathered bases: acc[e0 + m ld + p] += sum_g y[g][m] x[g][p],
+// Cotangent accumulation for G gathered bases: acc[e0 + m ldm + p ldp] += sum_g y[g][m] x[g][p],
 // P inputs p at a time (2P accumulators in registers).
 template <typename T, int W, int G, int P>
 inline void block_grad(T* __restrict acc, const T* __restrict y, const T* __restrict x,
@@ -134,7 +136,7 @@ inline void block_grad(T* __restrict acc, const T* __restrict y, const T* __rest
   }
 #pragma GCC unroll 8
   for (int q = 0; q < P; ++q) {
-    T* a = acc + (b.e0 + m * b.ld + p0 + q) * 2 * W;
+    T* a = acc + (b.e0 + m * b.ldm + (p0 + q) * b.ldp) * 2 * W;
 #pragma omp simd
     for (int w = 0; w < W; ++w) {
       a[w] += ar[q][w];

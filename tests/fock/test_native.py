@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from hybridcv.fock import gates, simulate
-from hybridcv.fock.apply import apply_to_ket
+from hybridcv.fock.apply import apply_to_ket, parity_mask
 from hybridcv.fock.circuit import Gate, apply_gates
 from hybridcv.fock.kernel import check_kernel, resolve_kernel
 from hybridcv.fock.native import apply_gates_native, native_available
@@ -27,7 +27,8 @@ def _random_gates(rng, modes: int, cutoff: int, n: int, batch: int, dtype, ps_pr
     rdt = gates.real_dtype(dtype)
     out = []
     for _ in range(n):
-        kind = rng.choice(["matrix", "diag", "blocks"] if modes > 1 else ["matrix", "diag"])
+        kind = rng.choice(["matrix", "parity", "diag", "blocks"] if modes > 1
+                          else ["matrix", "parity", "diag"])
         shape = (batch,) if rng.random() < ps_prob else ()
 
         def u(lo, hi, shape=shape):
@@ -37,6 +38,9 @@ def _random_gates(rng, modes: int, cutoff: int, n: int, batch: int, dtype, ps_pr
             arr = (gates.displacement(u(0, 0.6), u(0, 6.3), cutoff, dtype)
                    @ gates.squeezing(u(0, 0.4), u(0, 6.3), cutoff, dtype))
             out.append(Gate("matrix", (int(rng.integers(modes)),), arr))
+        elif kind == "parity":  # a dense matrix: both kernels keep only equal-parity entries
+            arr = gates.displacement(u(0, 0.6), u(0, 6.3), cutoff, dtype)
+            out.append(Gate("parity", (int(rng.integers(modes)),), arr))
         elif kind == "diag":
             arr = gates.kerr_diag(u(0, 6.3), cutoff, dtype) * gates.rotation_diag(u(0, 6.3),
                                                                                  cutoff, dtype)
@@ -57,6 +61,19 @@ def _xla(state, gate_list):
     for g in gate_list:
         state = apply_to_ket(state, g.kind, g.array, g.modes)
     return state
+
+
+def test_parity_gate_is_the_matrix_of_its_equal_parity_entries():
+    rng = np.random.default_rng(1)
+    u = gates.displacement(0.4, 1.1, 6)
+    ket = _random_ket(rng, 2, 6, 5, jnp.complex64)
+    masked = u * parity_mask(6)
+    want = apply_to_ket(ket, "matrix", masked, (1,))
+    for got in (apply_gates_native(ket, [Gate("parity", (1,), u)]),
+                apply_to_ket(ket, "parity", u, (1,))):
+        assert _rel(got, want) < 1e-6
+    sq = gates.squeezing(0.3, 0.2, 6)
+    assert float(jnp.abs(sq * (1 - parity_mask(6))).max()) == 0.0  # a squeezer is a parity gate
 
 
 def _rel(a, b) -> float:

@@ -15,6 +15,7 @@ import functools
 
 import jax
 import jax.numpy as jnp
+import numpy as np
 
 
 def _match_batch(state: jax.Array, gate: jax.Array, batched_ndim: int) -> jax.Array:
@@ -104,9 +105,23 @@ def apply_to_ket(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, 
         return apply_diagonal(state, arr, axis=modes[0] + 1)
     if kind == "matrix":
         return apply_matrix(state, arr, axis=modes[0] + 1)
+    if kind == "parity":
+        return apply_matrix(state, arr * parity_mask(arr.shape[-1]), axis=modes[0] + 1)
     if kind == "blocks":
         return apply_two_mode_blocks(state, arr, axes=(modes[0] + 1, modes[1] + 1))
-    raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
+    raise ValueError(f"unknown gate kind {kind!r}; allowed: {', '.join(GATE_KINDS)}")
+
+
+#: gate kinds (hybridcv.fock.circuit.Gate): a single-mode matrix, a diagonal, photon-number
+#: blocks of a two-mode gate, and a single-mode matrix that couples only photon numbers of equal
+#: parity (a squeezer times diagonals; its other entries are taken as zero)
+GATE_KINDS = ("blocks", "diag", "matrix", "parity")
+
+
+def parity_mask(cutoff: int) -> np.ndarray:
+    """``[m + n even]``, ``(cutoff, cutoff)``: the entries a ``parity`` gate keeps."""
+    m = np.arange(cutoff)
+    return ((m[:, None] + m[None, :]) % 2 == 0).astype(np.float32)
 
 
 def dm_gate_pairs(kind: str, modes: tuple[int, ...], arr: jax.Array, n_modes: int) -> list:
@@ -119,8 +134,8 @@ def dm_gate_pairs(kind: str, modes: tuple[int, ...], arr: jax.Array, n_modes: in
 def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
     """``U rho U^dag`` on a batched dm ``(batch, D^M ket axes, D^M bra axes)`` without forming a
     ``D^M x D^M`` matrix (:func:`dm_gate_pairs`). One compiled program per (kind, modes, shape)."""
-    if kind not in ("diag", "matrix", "blocks"):
-        raise ValueError(f"unknown gate kind {kind!r}; allowed: blocks, diag, matrix")
+    if kind not in GATE_KINDS:
+        raise ValueError(f"unknown gate kind {kind!r}; allowed: {', '.join(GATE_KINDS)}")
     return _apply_to_dm(state, arr, kind=kind, modes=tuple(int(m) for m in modes))
 
 

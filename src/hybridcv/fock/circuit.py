@@ -36,9 +36,10 @@ ENCODING_ORDERS: dict[str, tuple[str, ...]] = {
 
 
 class Gate(NamedTuple):
-    """One gate array: ``kind`` (``"matrix"`` ``(D, D)``, ``"diag"`` ``(D,)`` or ``"blocks"``
-    ``(2D-1, D, D)``, :func:`hybridcv.fock.gates.beamsplitter_blocks`), the ``modes`` it acts on
-    and the ``array``, optionally with a leading per-sample batch axis."""
+    """One gate array: ``kind`` (:data:`hybridcv.fock.apply.GATE_KINDS`: ``"matrix"`` or
+    ``"parity"`` ``(D, D)``, ``"diag"`` ``(D,)``, ``"blocks"`` ``(2D-1, D, D)`` as built by
+    :func:`hybridcv.fock.gates.beamsplitter_blocks`), the ``modes`` it acts on and the ``array``,
+    optionally with a leading per-sample batch axis."""
 
     kind: str
     modes: tuple[int, ...]
@@ -115,15 +116,15 @@ def cv_layer_gates(p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
         blocks = gates.beamsplitter_blocks(stack(theta), stack(phi), cutoff=cutoff, dtype=dtype)
         return [Gate("blocks", pair, blocks[..., n, :, :, :]) for n, pair in enumerate(pairs)]
 
-    def per_wire(mats):
-        return [Gate("matrix", (w,), mats[..., i, :, :]) for i, w in enumerate(wires)]
+    def per_wire(mats, kind="matrix"):
+        return [Gate(kind, (w,), mats[..., i, :, :]) for i, w in enumerate(wires)]
 
     rot1 = gates.rotation_diag(stack("varphi_1"), cutoff=cutoff, dtype=dtype)
     rot2 = gates.rotation_diag(stack("varphi_2"), cutoff=cutoff, dtype=dtype)
     sq = gates.squeezing(stack("r"), stack("phi_r"), cutoff=cutoff, dtype=dtype)
     disp = gates.displacement(stack("a"), stack("phi_a"), cutoff=cutoff, dtype=dtype)
     kerr = gates.kerr_diag(stack("k"), cutoff=cutoff, dtype=dtype)
-    return (mesh("theta_1", "phi_1") + per_wire(sq * rot1[..., None, :])  # S @ diag(R1)
+    return (mesh("theta_1", "phi_1") + per_wire(sq * rot1[..., None, :], "parity")  # S diag(R1)
             + mesh("theta_2", "phi_2")
             + per_wire(kerr[..., :, None] * disp * rot2[..., None, :]))  # K @ D @ diag(R2)
 
@@ -160,7 +161,8 @@ def gate_operator(op: Op, cutoff: int, dtype) -> Gate:
         return Gate("matrix", op.modes,
                     gates.displacement(prm[0], prm[1], cutoff=cutoff, dtype=dtype))
     if g == "Sgate":
-        return Gate("matrix", op.modes, gates.squeezing(prm[0], prm[1], cutoff=cutoff, dtype=dtype))
+        return Gate("parity", op.modes,
+                    gates.squeezing(prm[0], prm[1], cutoff=cutoff, dtype=dtype))
     if g == "Rgate":
         return Gate("diag", op.modes, gates.rotation_diag(prm[0], cutoff=cutoff, dtype=dtype))
     if g == "Kgate":

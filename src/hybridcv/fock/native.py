@@ -7,8 +7,9 @@ holds two XLA FFI handlers: ``hybridcv_fock_apply`` (the gates, first to last) a
 the kernel, and gradients with respect to gate *parameters* from JAX autodiff of the builders in
 :mod:`hybridcv.fock.gates`. The method and its memory cost are in docs/kernel.md.
 
-Gates are ``(kind, modes, array)`` with ``kind`` one of ``"matrix"`` (``(D, D)``), ``"diag"``
-(``(D,)``) and ``"blocks"`` (``(2D-1, D, D)``, a photon-number-conserving two-mode gate); an array
+Gates are ``(kind, modes, array)`` with ``kind`` one of ``"matrix"`` (``(D, D)``), ``"parity"``
+(a ``(D, D)`` matrix coupling only photon numbers of equal parity), ``"diag"`` (``(D,)``) and
+``"blocks"`` (``(2D-1, D, D)``, a photon-number-conserving two-mode gate); an array
 with one more leading axis of the state's batch size is a per-sample gate. The ket is
 ``(B, D, ..., D)``, mode k on axis k + 1. Under ``vmap`` (a seed ensemble) every input gains the
 same leading axes (``vmap_method="broadcast_all"``) and the whole ensemble is one kernel call.
@@ -29,6 +30,7 @@ GATE_KINDS: dict[str, tuple[int, int, int]] = {
     "matrix": (0, 2, 1),
     "diag": (1, 1, 1),
     "blocks": (2, 3, 2),
+    "parity": (3, 2, 1),
 }
 _APPLY = "hybridcv_fock_apply"
 _VJP = "hybridcv_fock_apply_vjp"
@@ -94,7 +96,7 @@ def _check_gates(state: jax.Array, gates: Sequence[tuple]) -> tuple[int, int, in
         if len(modes) != n_gate_modes or any(not 0 <= m < n_modes for m in modes) or \
                 len(set(modes)) != len(modes):
             raise ValueError(f"gate {i} ({kind}): modes {modes} invalid for a {n_modes}-mode ket")
-        core = {"matrix": (cutoff, cutoff), "diag": (cutoff,),
+        core = {"matrix": (cutoff, cutoff), "parity": (cutoff, cutoff), "diag": (cutoff,),
                 "blocks": (2 * cutoff - 1, cutoff, cutoff)}[kind]
         shape = tuple(arr.shape)
         if shape[arr.ndim - core_nd:] != core or arr.ndim not in (core_nd, core_nd + 1):
