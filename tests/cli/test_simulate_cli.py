@@ -199,7 +199,8 @@ def test_usage_errors_exit_2(capsys, argv):
 
 def test_version_and_help(capsys):
     rc, out, _ = _run(capsys, ["--version"])
-    assert rc == 0 and out.strip() == f"hybridcv {hybridcv.__version__}"
+    assert rc == 0 and out.splitlines()[0] == f"hybridcv {hybridcv.__version__}"
+    assert out.splitlines()[1].startswith("kernel: ")  # and the Fock kernel a run would use
     rc, out, _ = _run(capsys, ["--help"])
     assert rc == 0 and "simulate" in out
     rc, out, _ = _run(capsys, ["simulate", "--help"])

@@ -8,7 +8,8 @@ the template blocks, gate sequences and their one runner), ``kernel`` and ``nati
 kernel runs a gate sequence; the compiled CPU kernel), ``kets`` (pure-state readout),
 ``density`` (the density-matrix layout), ``loss`` (the pure-loss channel), ``homodyne``
 (x-quadrature density and sampling), ``moments`` (per-mode moments of either layout),
-``simulate`` (the reference op format, checked and run), ``validate`` (argument checks).
+``simulate`` (the reference op format, checked and run), ``wigner`` (Wigner functions, NumPy,
+for figures and checks), ``validate`` (argument checks).
 """
 
 from hybridcv.fock import density, homodyne, kets, loss, moments

@@ -213,7 +213,8 @@ def _to_arrays(parsed, rdt) -> list:
     return out
 
 
-def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64) -> SimulationResult:
+def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
+             kernel: str | None = None) -> SimulationResult:
     """Simulate ``ops`` from the vacuum on ``n_modes`` modes with a per-mode Fock ``cutoff``.
 
     Gates are the exact truncated matrix elements; the state is never renormalised. Two back
@@ -223,20 +224,23 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64) ->
     per mode ``quad_x``, ``quad_p`` (hbar = 2), ``mean_photon`` and the variances
     (:mod:`hybridcv.fock.moments`), none divided by the trace (tests/data/README.md).
     ``dtype``: ``complex64`` (default) or ``complex128`` (requires ``jax_enable_x64``).
+    ``kernel``: ``"auto"``, ``"native"`` or ``"xla"`` (:mod:`hybridcv.fock.kernel`; ``None`` =
+    the process default).
     """
     n_modes = check_positive_int("n_modes", n_modes)
     cutoff = check_cutoff(cutoff)
     dtype = check_dtype(dtype)
     parsed = parse_ops(ops, n_modes)
     rdt = real_dtype(dtype)
-    # Op by op: every gate builder and contraction is jitted per (cutoff, dtype), so a new
+    # Eager: every gate builder is jitted per (cutoff, dtype) and the gates between two losses
+    # run as one sequence (one native-kernel call, or one jitted contraction per gate), so a new
     # circuit costs no fresh compilation of the whole graph.
     prims = expand(parsed, _to_arrays(parsed, rdt))
     first = next((i for i, op in enumerate(prims) if op.gate == LOSS_GATE), len(prims))
-    state = _run(vacuum(n_modes, cutoff, 1, dtype), prims[:first], cutoff, dtype, mixed=False)
+    state = _run(vacuum(n_modes, cutoff, 1, dtype), prims[:first], cutoff, dtype, False, kernel)
     mixed = first < len(prims)
     if mixed:
-        state = _run(density.ket_to_dm(state), prims[first:], cutoff, dtype, mixed=True)
+        state = _run(density.ket_to_dm(state), prims[first:], cutoff, dtype, True, kernel)
     out = {k: np.asarray(v) for k, v in _outputs(state, mixed).items()}
     return SimulationResult(
         ket=None if mixed else np.asarray(state[0]), norm=float(out["norm"]),
