@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 
 import pytest
 
-from conftest import assert_golden
+from conftest import DATA, assert_golden
 from hybridcv.cli.main import main
 from hybridcv.records import load_records
 
@@ -93,3 +94,20 @@ def test_train_with_parameter_shift_gradient(tmp_path):
     (rec,) = load_records(out)
     assert rec["train_config"]["gradient"] == "parameter_shift"
     assert_golden([rec], expect=1)
+
+
+def test_train_resumes_and_keeps_another_study_s_manifest(tmp_path, capsys):
+    from hybridcv.sweep.executors import read_manifest
+
+    out = tmp_path / "t"
+    base = ["train", "--kind", "classical", "--modes", "1", "--epochs", "1", "--quiet",
+            "--no-figures", "--out"]
+    assert main(base + [str(out), "--seeds", "1"]) == 0
+    assert "1 runs trained, 0 already done" in capsys.readouterr().err
+    assert main(base + [str(out), "--seeds", "2"]) == 0  # seed 0 is there: only seed 1 trains
+    assert "1 runs trained, 1 already done" in capsys.readouterr().err
+    assert read_manifest(out).n_runs == 2  # the command's own manifest follows it
+    study = shutil.copytree(DATA / "records_v1", tmp_path / "study")
+    assert main(base + [str(study), "--seeds", "1"]) == 0
+    assert read_manifest(study).name == "v1-fixture"  # another study's manifest stays
+    assert len(load_records(study)) == 5

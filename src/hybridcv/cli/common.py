@@ -184,7 +184,7 @@ def slurm_of(args: argparse.Namespace):
 
 
 def run_study_args(study: Any, args: argparse.Namespace, progress: bool | None,
-                   force: bool = False) -> Any:
+                   force: bool | str = False) -> Any:
     """Run (or resume) ``study`` into its output folder with the executor flags; the plan and
     the outcome go to stderr. Returns the :class:`~hybridcv.sweep.progress.SweepResult`."""
     from hybridcv.sweep.executors import parse_shard, run_study

@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
                       train=train_settings(args),
                       hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max},
                       beyond=options.to_record())
-    result = run_study_args(study, args, progress=not args.quiet, force=True)
+    result = run_study_args(study, args, progress=not args.quiet, force="same-name")
     if not result.ok:
         return 1
     records = study_records(study)

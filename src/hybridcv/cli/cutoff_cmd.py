@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> int:
     study = configure("cutoff-study", packaged_only=True, output=out, seeds=seeds,
                       train=train_settings(args),
                       hybrid={"cutoffs": cutoffs}, beyond=options.to_record())
-    result = run_study_args(study, args, progress=not args.quiet, force=True)
+    result = run_study_args(study, args, progress=not args.quiet, force="same-name")
     if not result.ok:
         return 1
     records = study_records(study)

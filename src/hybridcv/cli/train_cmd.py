@@ -63,7 +63,8 @@ def run(args: argparse.Namespace) -> int:
     out = ensure_writable_dir(args.out)
     study = single_network_study(spec, config, seeds, out, options)
     with x64_for(getattr(spec, "dtype", "complex64")):
-        result = run_study_args(study, args, progress=not args.quiet, force=True)
+        result = run_study_args(study, args, progress=not args.quiet,
+                                force="same-name")
         if not result.ok:
             return 1
         records = study_records(study)

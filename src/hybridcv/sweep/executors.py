@@ -102,12 +102,18 @@ def manifest_dict(study: Study) -> dict[str, Any]:
             "n_runs": study.n_runs, "tasks": [t.to_dict() for t in study.tasks()]}
 
 
-def write_manifest(study: Study, study_dir: str | os.PathLike, force: bool = False) -> Path:
+def write_manifest(study: Study, study_dir: str | os.PathLike,
+                   force: bool | str = False) -> Path:
     """Write ``<study_dir>/study.json`` (unless an identical definition is already there).
 
-    A folder holding a *different* study definition is refused (``ValueError``) unless
-    ``force``: records are keyed by run id, so mixing is safe, but status would mislead.
+    A folder holding a *different* study definition is refused (``ValueError``) unless ``force``:
+    ``True`` replaces that manifest; ``"same-name"`` (the CLI's one-job commands) replaces it
+    only when it is a study of the same name, and otherwise leaves it and writes nothing, so
+    ``hybridcv train --out`` into a study folder adds runs without hiding the study. Records are
+    keyed by run id, so mixing them is safe; only ``sweep status`` would mislead.
     """
+    if force not in (True, False, "same-name"):
+        raise ValueError(f"force must be True, False or 'same-name', got {force!r}")
     path = Path(study_dir) / MANIFEST
     if path.exists():
         try:
@@ -115,6 +121,8 @@ def write_manifest(study: Study, study_dir: str | os.PathLike, force: bool = Fal
         except (OSError, ValueError, KeyError, TypeError):
             old = None
         if old is not None and old.definition() == study.definition():
+            return path
+        if old is not None and force == "same-name" and old.name != study.name:
             return path
         if old is not None and not force:
             raise ValueError(
@@ -168,7 +176,7 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
               scheduler: str | None = None, scheduler_file: str | None = None,
               slurm: SlurmOptions | None = None, shard: tuple[int, int] | None = None,
               progress: bool | None = None, compile_cache: str | os.PathLike | None = None,
-              force: bool = False,
+              force: bool | str = False,
               on_plan: Callable[[list[Task], int], None] | None = None) -> SweepResult:
     """Run (or resume) ``study`` into ``study_dir`` (default ``study.output``).
 
