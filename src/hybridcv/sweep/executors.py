@@ -182,9 +182,10 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
 
     ``shard=(i, N)`` restricts it to :func:`shard_tasks`. ``progress``: True/False, or None for
     "when stderr is a terminal". ``compile_cache``: a folder for JAX's persistent compilation
-    cache on every worker (None: off). ``on_plan(tasks, n_missing_runs)`` is called once the
-    plan is known, before any training. Returns a :class:`SweepResult`; failed tasks are listed
-    there (and in ``<study>/errors/``) instead of raising.
+    cache on every worker (None: off). ``force``: what to do with a folder's manifest of
+    another definition (:func:`write_manifest`). ``on_plan(tasks, n_missing_runs)`` is called
+    once the plan is known, before any training. Returns a :class:`SweepResult`; failed tasks
+    are listed there (and in ``<study>/errors/``) instead of raising.
     """
     if executor not in EXECUTORS:
         raise ValueError(f"executor {executor!r} not in {list(EXECUTORS)}")
