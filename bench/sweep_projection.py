@@ -33,7 +33,7 @@ import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TARGET_S = 2 * 3600
+TARGET_S = 5 * 3600  # issue 11: the paper study in <= 5 h on this machine
 
 # (modes, layers, cutoff, seeds): every (M, c) pair of the paper grid at L = 1, a second layer
 # count where affordable, M = 4 c11 at 2 seeds (and M = 4 c8 at 2 seeds for the seed ratio).

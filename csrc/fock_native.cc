@@ -50,11 +50,21 @@ namespace ffi = xla::ffi;
 namespace hcv {
 namespace {
 
+// Gate kinds of the `kinds` attribute: complex arrays 0-3, and their real-coefficient forms 4-6
+// (a real D x D matrix, a real parity matrix, real photon-number blocks), whose arrays are real.
 enum Kind : int64_t { kMatrix = 0, kDiag = 1, kBlocks = 2, kParity = 3 };
+constexpr int64_t kRealOffset = 4;  // kinds 4, 5, 6 = real matrix, real parity, real blocks
+constexpr int64_t kRealKinds[] = {kMatrix, kParity, kBlocks};
+// Kind 7: a phase gate, diag(e^{i theta_n}) given by its real angles theta (D,); the kernel forms
+// the phases per tile and returns the angles' cotangent theta_bar = -Im(d d_bar).
+constexpr int64_t kPhaseKind = 7;
 
 struct GateDesc {
-  int64_t kind = 0, a = 0, b = -1;
+  int64_t kind = 0, a = 0, b = -1;  // kind: kMatrix, kDiag, kBlocks or kParity
   bool ps = false;
+  bool real = false;          // real arrays (kinds 4-7)
+  bool phase = false;         // kind 7: real angles of a diagonal phase gate
+  int64_t ph_off = 0;         // offset (reals) of its phases in a tile's phase buffer
   int64_t core = 0;           // complex elements per copy
   const void* data = nullptr; // input array
   void* ct = nullptr;         // cotangent output (backward only)
@@ -79,6 +89,7 @@ struct Plan {
   std::vector<GateDesc> gates;
   std::shared_ptr<PlanStore> store = std::make_shared<PlanStore>();
   int64_t ps_size = 0;    // reals per tile for all per-sample gate coefficients
+  int64_t ph_size = 0;    // reals per tile for the phases of all phase gates
   int64_t part_size = 0;  // doubles per thread slot for shared cotangents
   int64_t acc_size = 0;   // reals: the largest gate cotangent accumulator (core * 2W)
   double work = 0;        // rough flop count of one forward pass, for the threading decision
@@ -178,27 +189,37 @@ ffi::Error make_plan(Plan& P, ffi::DataType dt, const ffi::AnyBuffer& ket, int64
   P.gates.resize(G);
   for (size_t g = 0; g < G; ++g) {
     GateDesc& d = P.gates[g];
-    d.kind = kinds[g];
+    if (kinds[g] < 0 || kinds[g] > kPhaseKind)
+      return invalid("unknown gate kind " + std::to_string(kinds[g]));
+    d.real = kinds[g] >= kRealOffset;
+    d.phase = kinds[g] == kPhaseKind;
+    d.kind = d.phase ? kDiag : d.real ? kRealKinds[kinds[g] - kRealOffset] : kinds[g];
     d.a = mode_a[g];
     d.b = mode_b[g];
     d.ps = per_sample[g] != 0;
-    if (d.kind < 0 || d.kind > 3) return invalid("unknown gate kind " + std::to_string(d.kind));
     if (d.a < 0 || d.a >= P.M) return invalid("gate mode out of range");
     if (d.kind == kBlocks && (d.b < 0 || d.b >= P.M || d.b == d.a))
       return invalid("a two-mode gate needs two distinct modes");
     d.core = core_size(d.kind, P.D);
     d.sa = ipow(P.D, P.M - 1 - d.a);
     if (d.kind != kDiag) dense_blocks(P, d, bases);
-    if (d.ps) {
+    if (d.phase) {
+      d.ph_off = P.ph_size;
+      P.ph_size += d.core * 2 * (d.ps ? P.W : 1);
+    }
+    if (d.ps && !d.phase) {
       d.ps_off = P.ps_size;
-      P.ps_size += d.core * 2 * P.W;
-    } else {
+      P.ps_size += d.core * (d.real ? 1 : 2) * P.W;
+    }
+    if (!d.ps) {
       d.part_off = P.part_size;
       P.part_size += d.core * 2 * P.O;
     }
     P.acc_size = std::max(P.acc_size, d.core * 2 * P.W);
-    P.work += (d.kind == kDiag ? 6.0 : 8.0 * P.D) * P.dim;
+    P.work += (d.kind == kDiag ? 6.0 : (d.real ? 4.0 : 8.0) * P.D) * P.dim;
   }
+  for (GateDesc& d : P.gates)  // phases live after the per-sample coefficients
+    if (d.phase) d.ph_off += P.ps_size;
   P.work *= static_cast<double>(P.N);
   (void)dt;
   return ffi::Error::Success();
@@ -241,7 +262,10 @@ ffi::Error cached_plan(Plan& P, ffi::DataType dt, const ffi::AnyBuffer& ket, int
 ffi::Error check_gate_buffer(const Plan& P, size_t g, const ffi::AnyBuffer& buf,
                              ffi::DataType dt) {
   const GateDesc& d = P.gates[g];
-  if (buf.element_type() != dt) return invalid("gate " + std::to_string(g) + " dtype differs from the ket's");
+  const ffi::DataType want = d.real ? ffi::ToReal(dt) : dt;
+  if (buf.element_type() != want)
+    return invalid("gate " + std::to_string(g) + (d.real ? " must be real with the ket's precision"
+                                                          : " dtype differs from the ket's"));
   const int64_t copies = static_cast<int64_t>(buf.element_count()) / d.core;
   if (copies * d.core != static_cast<int64_t>(buf.element_count()) ||
       copies != (d.ps ? P.N : P.O))
@@ -254,7 +278,7 @@ ffi::Error check_gate_buffer(const Plan& P, size_t g, const ffi::AnyBuffer& buf,
 // ---- per-thread scratch ---------------------------------------------------------------------
 template <typename T>
 struct Scratch {
-  std::vector<T> state, chi, tmp, ps, acc, tape, ckpt;
+  std::vector<T> state, chi, tmp, ps, ph, acc, tape, ckpt;
   static void fit(std::vector<T>& v, size_t n) {
     if (v.size() < n) v.resize(n);
   }
@@ -313,8 +337,15 @@ void store_tile(const Plan& P, std::complex<T>* dst, const TileRange& tr, const 
 template <typename T, int W>
 void gather_ps(const Plan& P, const TileRange& tr, T* ps) {
   for (const GateDesc& d : P.gates) {
-    if (!d.ps) continue;
+    if (!d.ps || d.phase) continue;  // phases: gather_phases
     T* out = ps + d.ps_off;
+    if (d.real) {  // W lanes per element
+      std::memset(out, 0, sizeof(T) * d.core * W);
+      const auto* src = static_cast<const T*>(d.data);
+      for (int64_t w = 0; w < tr.count; ++w)
+        for (int64_t e = 0; e < d.core; ++e) out[e * W + w] = src[(tr.first + w) * d.core + e];
+      continue;
+    }
     std::memset(out, 0, sizeof(T) * d.core * 2 * W);
     const auto* src = static_cast<const std::complex<T>*>(d.data);
     for (int64_t w = 0; w < tr.count; ++w) {
@@ -327,11 +358,41 @@ void gather_ps(const Plan& P, const TileRange& tr, T* ps) {
   }
 }
 
+// The phases e^{i theta} of every phase gate for the tile: one complex number per element for a
+// shared gate (its group's angles), 2W lanes per element for a per-sample gate. Written after
+// the per-sample coefficients, in the same buffer (offset P.ps_size).
+template <typename T, int W>
+void gather_phases(const Plan& P, const TileRange& tr, T* ph) {
+  for (const GateDesc& d : P.gates) {
+    if (!d.phase) continue;
+    T* out = ph + d.ph_off;
+    const auto* src = static_cast<const T*>(d.data);
+    if (!d.ps) {
+      for (int64_t e = 0; e < d.core; ++e) {
+        const T t = src[tr.group * d.core + e];
+        out[2 * e] = std::cos(t);
+        out[2 * e + 1] = std::sin(t);
+      }
+      continue;
+    }
+    std::memset(out, 0, sizeof(T) * d.core * 2 * W);
+    for (int64_t w = 0; w < tr.count; ++w)
+      for (int64_t e = 0; e < d.core; ++e) {
+        const T t = src[(tr.first + w) * d.core + e];
+        out[e * 2 * W + w] = std::cos(t);
+        out[e * 2 * W + W + w] = std::sin(t);
+      }
+  }
+}
+
+// The tile's coefficients of gate d (ps: the tile's coefficient buffer, phases after P.ps_size).
 template <typename T, int W>
 inline const T* gate_coef(const GateDesc& d, const TileRange& tr, const T* ps) {
-  return d.ps ? ps + d.ps_off
-              : reinterpret_cast<const T*>(static_cast<const std::complex<T>*>(d.data) +
-                                           tr.group * d.core);
+  if (d.phase) return ps + d.ph_off;
+  if (d.ps) return ps + d.ps_off;
+  if (d.real) return static_cast<const T*>(d.data) + tr.group * d.core;
+  return reinterpret_cast<const T*>(static_cast<const std::complex<T>*>(d.data) +
+                                    tr.group * d.core);
 }
 
 // dst = G src for one gate (dst may equal src).
@@ -344,12 +405,17 @@ void apply_gate(const Plan& P, const GateDesc& d, const TileRange& tr, const T* 
   if (d.kind == kDiag) {
     if (d.ps) apply_diag<T, W, true>(dst, src, coef, P.D, d.sa, P.dim);
     else apply_diag<T, W, false>(dst, src, coef, P.D, d.sa, P.dim);
+  } else if (d.real) {
+    if (d.ps)
+      apply_dense<T, W, true, false, true>(dst, src, coef, d.blocks, nb, d.bases->data(), nbases,
+                                           tmp);
+    else
+      apply_dense<T, W, false, false, true>(dst, src, coef, d.blocks, nb, d.bases->data(),
+                                            nbases, tmp);
   } else if (d.ps) {
-    apply_dense<T, W, true, false>(dst, src, coef, d.blocks, nb, d.bases->data(), nbases,
-                                   tmp);
+    apply_dense<T, W, true, false>(dst, src, coef, d.blocks, nb, d.bases->data(), nbases, tmp);
   } else {
-    apply_dense<T, W, false, false>(dst, src, coef, d.blocks, nb, d.bases->data(),
-                                    nbases, tmp);
+    apply_dense<T, W, false, false>(dst, src, coef, d.blocks, nb, d.bases->data(), nbases, tmp);
   }
 }
 
@@ -359,10 +425,11 @@ void forward_tile(const Plan& P, int64_t t, const std::complex<T>* ket, std::com
   const int64_t row = 2 * W;
   Scratch<T>::fit(s.state, P.dim * row);
   Scratch<T>::fit(s.tmp, 8 * P.D * row);
-  Scratch<T>::fit(s.ps, std::max<int64_t>(P.ps_size, 1));
+  Scratch<T>::fit(s.ps, std::max<int64_t>(P.ps_size + P.ph_size, 1));
   const TileRange tr = tile_range(P, t);
   load_tile<T, W>(P, ket, tr, s.state.data());
   gather_ps<T, W>(P, tr, s.ps.data());
+  gather_phases<T, W>(P, tr, s.ps.data());
   for (const GateDesc& d : P.gates)
     apply_gate<T, W>(P, d, tr, s.ps.data(), s.state.data(), s.state.data(), s.tmp.data());
   store_tile<T, W>(P, out, tr, s.state.data());
@@ -382,10 +449,34 @@ void vjp_gate(const Plan& P, const GateDesc& d, const TileRange& tr, const T* ps
   } else {
     const auto nb = static_cast<int64_t>(d.nblocks);
     const auto nbases = static_cast<int64_t>(d.bases->size());
-    if (d.ps) vjp_dense<T, W, true>(chi, x, coef, d.blocks, nb, d.bases->data(), nbases, tmp, acc);
-    else vjp_dense<T, W, false>(chi, x, coef, d.blocks, nb, d.bases->data(), nbases, tmp, acc);
+    const int64_t* bs = d.bases->data();
+    if (d.real && d.ps) vjp_dense<T, W, true, true>(chi, x, coef, d.blocks, nb, bs, nbases, tmp, acc);
+    else if (d.real) vjp_dense<T, W, false, true>(chi, x, coef, d.blocks, nb, bs, nbases, tmp, acc);
+    else if (d.ps) vjp_dense<T, W, true>(chi, x, coef, d.blocks, nb, bs, nbases, tmp, acc);
+    else vjp_dense<T, W, false>(chi, x, coef, d.blocks, nb, bs, nbases, tmp, acc);
   }
-  if (d.ps) {
+  if (d.phase) {  // theta_bar = -Im(d d_bar), d = e^{i theta}
+    auto* ct = static_cast<T*>(d.ct);
+    for (int64_t e = 0; e < d.core; ++e) {
+      if (d.ps) {
+        for (int64_t w = 0; w < tr.count; ++w) {
+          const T cr = coef[e * 2 * W + w], ci = coef[e * 2 * W + W + w];
+          ct[(tr.first + w) * d.core + e] = -(cr * acc[e * 2 * W + W + w] + ci * acc[e * 2 * W + w]);
+        }
+      } else {
+        double sr = 0, si = 0;
+        for (int w = 0; w < W; ++w) {
+          sr += acc[e * 2 * W + w];
+          si += acc[e * 2 * W + W + w];
+        }
+        part[d.part_off + tr.group * d.core * 2 + 2 * e] -= coef[2 * e] * si + coef[2 * e + 1] * sr;
+      }
+    }
+  } else if (d.ps && d.real) {
+    auto* ct = static_cast<T*>(d.ct);
+    for (int64_t w = 0; w < tr.count; ++w)
+      for (int64_t e = 0; e < d.core; ++e) ct[(tr.first + w) * d.core + e] = acc[e * 2 * W + w];
+  } else if (d.ps) {
     auto* ct = static_cast<std::complex<T>*>(d.ct);
     for (int64_t w = 0; w < tr.count; ++w) {
       std::complex<T>* o = ct + (tr.first + w) * d.core;
@@ -416,7 +507,7 @@ void backward_tile(const Plan& P, int64_t t, const std::complex<T>* ket,
   Scratch<T>::fit(s.state, tile);
   Scratch<T>::fit(s.chi, tile);
   Scratch<T>::fit(s.tmp, 8 * P.D * row);
-  Scratch<T>::fit(s.ps, std::max<int64_t>(P.ps_size, 1));
+  Scratch<T>::fit(s.ps, std::max<int64_t>(P.ps_size + P.ph_size, 1));
   Scratch<T>::fit(s.acc, std::max<int64_t>(P.acc_size, 1));
   Scratch<T>::fit(s.tape, std::max<int64_t>(seg, 1) * tile);
   Scratch<T>::fit(s.ckpt, std::max<int64_t>(nseg, 1) * tile);
@@ -426,6 +517,7 @@ void backward_tile(const Plan& P, int64_t t, const std::complex<T>* ket,
   load_tile<T, W>(P, ket, tr, ckpt);
   load_tile<T, W>(P, ct_out, tr, s.chi.data());
   gather_ps<T, W>(P, tr, s.ps.data());
+  gather_phases<T, W>(P, tr, s.ps.data());
   // checkpoints: the state before gate j * seg, for every segment j
   for (int64_t j = 1; j < nseg; ++j) {
     T* prev = ckpt + (j - 1) * tile;
@@ -542,14 +634,14 @@ ffi::Error vjp_impl(Plan& P, const ffi::AnyBuffer& ket,
   run_tiles(P, slots, body);
   for (const GateDesc& d : P.gates) {
     if (d.ps) continue;
-    auto* ct = static_cast<std::complex<T>*>(d.ct);
     for (int64_t i = 0; i < P.O * d.core; ++i) {
       double re = 0, im = 0;
       for (int s = 0; s < slots; ++s) {
         re += part[stride * s + d.part_off + 2 * i];
         im += part[stride * s + d.part_off + 2 * i + 1];
       }
-      ct[i] = {static_cast<T>(re), static_cast<T>(im)};
+      if (d.real) static_cast<T*>(d.ct)[i] = static_cast<T>(re);
+      else static_cast<std::complex<T>*>(d.ct)[i] = {static_cast<T>(re), static_cast<T>(im)};
     }
   }
   return ffi::Error::Success();

@@ -21,15 +21,17 @@
 
 namespace hcv {
 
-template <typename T, int W, bool PS>
+template <typename T, int W, bool PS, bool RE = false>
 struct Coef {
+  // PS: one coefficient per lane (per-sample gate); RE: real coefficients (no imaginary part).
   const T* p;
   inline T re(int64_t e, int w) const {
-    if constexpr (PS) return p[e * 2 * W + w];
-    else return p[2 * e];
+    if constexpr (PS) return p[e * (RE ? W : 2 * W) + w];
+    else return p[RE ? e : 2 * e];
   }
   inline T im(int64_t e, int w) const {
-    if constexpr (PS) return p[e * 2 * W + W + w];
+    if constexpr (RE) return T(0);
+    else if constexpr (PS) return p[e * 2 * W + W + w];
     else return p[2 * e + 1];
   }
 };
@@ -60,9 +62,9 @@ inline void gather_rows(T* __restrict tmp, const T* src, const int64_t* base, co
 }
 
 // dst rows of G bases = block (or its transpose, TR) times the rows gathered in x.
-template <typename T, int W, bool PS, bool TR, int G>
+template <typename T, int W, bool PS, bool TR, int G, bool RE = false>
 inline void block_product(T* dst, const T* __restrict x, const int64_t* base, const Block& b,
-                          const Coef<T, W, PS>& c) {
+                          const Coef<T, W, PS, RE>& c) {
   const int64_t cnt = b.cnt, sm = TR ? b.ldp : b.ldm, sp = TR ? b.ldm : b.ldp;
   for (int64_t m = 0; m < cnt; ++m) {
     T ar[G][W] = {}, ai[G][W] = {};
@@ -73,11 +75,14 @@ inline void block_product(T* dst, const T* __restrict x, const int64_t* base, co
         const T* __restrict xp = x + (g * cnt + p) * 2 * W;
 #pragma omp simd
         for (int w = 0; w < W; ++w) {
-          const T cr = c.re(e, w), ci = c.im(e, w);
+          const T cr = c.re(e, w);
           ar[g][w] += cr * xp[w];
-          ar[g][w] -= ci * xp[W + w];
           ai[g][w] += cr * xp[W + w];
-          ai[g][w] += ci * xp[w];
+          if constexpr (!RE) {
+            const T ci = c.im(e, w);
+            ar[g][w] -= ci * xp[W + w];
+            ai[g][w] += ci * xp[w];
+          }
         }
       }
     }
@@ -94,28 +99,28 @@ inline void block_product(T* dst, const T* __restrict x, const int64_t* base, co
 }
 
 // dst = G src (TR: G^T src) for a dense gate; dst may equal src.
-template <typename T, int W, bool PS, bool TR>
+template <typename T, int W, bool PS, bool TR, bool RE = false>
 void apply_dense(T* dst, const T* src, const T* __restrict coef, const Block* blocks,
                  int64_t nblocks, const int64_t* bases, int64_t nbases, T* __restrict tmp) {
   constexpr int G = 4;
-  const Coef<T, W, PS> c{coef};
+  const Coef<T, W, PS, RE> c{coef};
   for (int64_t k = 0; k < nblocks; ++k) {
     const Block& b = blocks[k];
     int64_t i = 0;
     for (; i + G <= nbases; i += G) {
       gather_rows<T, W, G>(tmp, src, bases + i, b);
-      block_product<T, W, PS, TR, G>(dst, tmp, bases + i, b, c);
+      block_product<T, W, PS, TR, G, RE>(dst, tmp, bases + i, b, c);
     }
     for (; i < nbases; ++i) {
       gather_rows<T, W, 1>(tmp, src, bases + i, b);
-      block_product<T, W, PS, TR, 1>(dst, tmp, bases + i, b, c);
+      block_product<T, W, PS, TR, 1, RE>(dst, tmp, bases + i, b, c);
     }
   }
 }
 
 // Cotangent accumulation for G gathered bases: acc[e0 + m ldm + p ldp] += sum_g y[g][m] x[g][p],
 // P inputs p at a time (2P accumulators in registers).
-template <typename T, int W, int G, int P>
+template <typename T, int W, int G, int P, bool RE = false>
 inline void block_grad(T* __restrict acc, const T* __restrict y, const T* __restrict x,
                        const Block& b, int64_t m, int64_t p0) {
   T ar[P][W] = {}, ai[P][W] = {};
@@ -129,8 +134,10 @@ inline void block_grad(T* __restrict acc, const T* __restrict y, const T* __rest
       for (int w = 0; w < W; ++w) {
         ar[q][w] += ym[w] * xp[w];
         ar[q][w] -= ym[W + w] * xp[W + w];
-        ai[q][w] += ym[w] * xp[W + w];
-        ai[q][w] += ym[W + w] * xp[w];
+        if constexpr (!RE) {
+          ai[q][w] += ym[w] * xp[W + w];
+          ai[q][w] += ym[W + w] * xp[w];
+        }
       }
     }
   }
@@ -140,19 +147,21 @@ inline void block_grad(T* __restrict acc, const T* __restrict y, const T* __rest
 #pragma omp simd
     for (int w = 0; w < W; ++w) {
       a[w] += ar[q][w];
-      a[W + w] += ai[q][w];
+      if constexpr (!RE) a[W + w] += ai[q][w];
     }
   }
 }
 
 // Backward step of a dense gate, in one pass over its blocks: with y = chi (the cotangent of
 // the gate's output) and x (the gate's input), acc += G_bar lane by lane and chi <- G^T chi.
-template <typename T, int W, bool PS>
+// For real coefficients (RE) only the real part of G_bar is kept (JAX's cotangent of a real
+// input to a complex-valued function), in the real lanes of acc.
+template <typename T, int W, bool PS, bool RE = false>
 void vjp_dense(T* chi, const T* x, const T* __restrict coef, const Block* blocks,
                int64_t nblocks, const int64_t* bases, int64_t nbases, T* __restrict tmp,
                T* __restrict acc) {
   constexpr int G = 4, P = 4;
-  const Coef<T, W, PS> c{coef};
+  const Coef<T, W, PS, RE> c{coef};
   auto step = [&](const Block& b, const int64_t* base, auto g_tag) {
     constexpr int GG = decltype(g_tag)::value;
     T* ty = tmp;
@@ -161,15 +170,15 @@ void vjp_dense(T* chi, const T* x, const T* __restrict coef, const Block* blocks
     gather_rows<T, W, GG>(tx, x, base, b);
     for (int64_t m = 0; m < b.cnt; ++m) {
       int64_t p = 0;
-      for (; p + P <= b.cnt; p += P) block_grad<T, W, GG, P>(acc, ty, tx, b, m, p);
+      for (; p + P <= b.cnt; p += P) block_grad<T, W, GG, P, RE>(acc, ty, tx, b, m, p);
       switch (b.cnt - p) {  // the remainder in one pass (independent accumulators)
-        case 3: block_grad<T, W, GG, 3>(acc, ty, tx, b, m, p); break;
-        case 2: block_grad<T, W, GG, 2>(acc, ty, tx, b, m, p); break;
-        case 1: block_grad<T, W, GG, 1>(acc, ty, tx, b, m, p); break;
+        case 3: block_grad<T, W, GG, 3, RE>(acc, ty, tx, b, m, p); break;
+        case 2: block_grad<T, W, GG, 2, RE>(acc, ty, tx, b, m, p); break;
+        case 1: block_grad<T, W, GG, 1, RE>(acc, ty, tx, b, m, p); break;
         default: break;
       }
     }
-    block_product<T, W, PS, true, GG>(chi, ty, base, b, c);
+    block_product<T, W, PS, true, GG, RE>(chi, ty, base, b, c);
   };
   for (int64_t k = 0; k < nblocks; ++k) {
     const Block& b = blocks[k];

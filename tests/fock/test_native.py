@@ -27,8 +27,9 @@ def _random_gates(rng, modes: int, cutoff: int, n: int, batch: int, dtype, ps_pr
     rdt = gates.real_dtype(dtype)
     out = []
     for _ in range(n):
-        kind = rng.choice(["matrix", "parity", "diag", "blocks"] if modes > 1
-                          else ["matrix", "parity", "diag"])
+        kind = rng.choice(["matrix", "parity", "diag", "blocks", "rmatrix", "rparity", "rblocks",
+                           "phase"] if modes > 1 else ["matrix", "parity", "diag", "rmatrix",
+                                                       "rparity", "phase"])
         shape = (batch,) if rng.random() < ps_prob else ()
 
         def u(lo, hi, shape=shape):
@@ -41,6 +42,16 @@ def _random_gates(rng, modes: int, cutoff: int, n: int, batch: int, dtype, ps_pr
         elif kind == "parity":  # a dense matrix: both kernels keep only equal-parity entries
             arr = gates.displacement(u(0, 0.6), u(0, 6.3), cutoff, dtype)
             out.append(Gate("parity", (int(rng.integers(modes)),), arr))
+        elif kind in ("rmatrix", "rparity"):  # real dense gates (rparity masks a dense one)
+            arr = gates._displacement_real(u(0, 0.6), cutoff)
+            out.append(Gate(kind, (int(rng.integers(modes)),), arr))
+        elif kind == "phase":
+            arr = u(-6.3, 6.3, shape + (cutoff,))
+            out.append(Gate("phase", (int(rng.integers(modes)),), arr))
+        elif kind == "rblocks":
+            a, b = (int(m) for m in rng.choice(modes, 2, replace=False))
+            arr = jnp.real(gates.beamsplitter_blocks(u(0, 3.2), 0.0 * u(0, 1), cutoff, dtype))
+            out.append(Gate("rblocks", (a, b), arr))
         elif kind == "diag":
             arr = gates.kerr_diag(u(0, 6.3), cutoff, dtype) * gates.rotation_diag(u(0, 6.3),
                                                                                  cutoff, dtype)
@@ -77,8 +88,22 @@ def test_parity_gate_is_the_matrix_of_its_equal_parity_entries():
 
 
 def _rel(a, b) -> float:
-    a, b = np.asarray(a), np.asarray(b)
-    return float(np.abs(a - b).max() / max(np.abs(b).max(), 1e-30))
+    """Norm-wise relative difference ``||a - b|| / ||b||``."""
+    a, b = np.asarray(a, np.complex128), np.asarray(b, np.complex128)
+    return float(np.linalg.norm(a - b) / max(np.linalg.norm(b), 1e-300))
+
+
+def _wide(x):
+    """The complex128 / float64 copy of an array (needs the x64 fixture)."""
+    x = jnp.asarray(x)
+    return x.astype(jnp.complex128 if jnp.iscomplexobj(x) else jnp.float64)
+
+
+def _truth_grads(state, arrays, gl, weights):
+    """Gradients of :func:`_loss` on the XLA path in double precision (the reference)."""
+    wide = [g._replace(array=_wide(g.array)) for g in gl]
+    return jax.grad(_loss, argnums=(1, 2))(_xla, _wide(state), [_wide(a) for a in arrays], wide,
+                                           _wide(weights))
 
 
 def _loss(fn, state, arrays, gate_list, weights):
@@ -91,19 +116,24 @@ SIZES = [(1, 2, 3), (1, 12, 5), (2, 7, 17), (2, 12, 32), (3, 4, 9), (3, 12, 2), 
 
 
 @pytest.mark.parametrize("modes,cutoff,batch", SIZES)
-def test_random_circuits_forward_and_gradients_complex64(modes, cutoff, batch):
+def test_random_circuits_forward_and_gradients_complex64(modes, cutoff, batch, x64):
+    """complex64 native vs the double-precision XLA result: within 1e-5 (norm-wise relative).
+    (The complex64 XLA path itself is no closer: its float32 error is of the same size.)"""
     rng = np.random.default_rng(100 * modes + cutoff)
     dtype = jnp.complex64
     gl = _random_gates(rng, modes, cutoff, 10, batch, dtype)
     state = _random_ket(rng, modes, cutoff, batch, dtype)
-    assert _rel(apply_gates_native(state, gl), _xla(state, gl)) < TOL[dtype]
+    wide = [g._replace(array=_wide(g.array)) for g in gl]
+    out = apply_gates_native(state, gl)
+    assert out.dtype == dtype
+    assert _rel(out, _xla(_wide(state), wide)) < TOL[dtype]
     weights = jnp.asarray(rng.random(state.shape), jnp.float32)
     arrays = [g.array for g in gl]
-    grad = jax.grad(_loss, argnums=(1, 2))
-    got = grad(apply_gates_native, state, arrays, gl, weights)
-    want = grad(_xla, state, arrays, gl, weights)
+    got = jax.grad(_loss, argnums=(1, 2))(apply_gates_native, state, arrays, gl, weights)
+    want = _truth_grads(state, arrays, gl, weights)
     for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want), strict=True):
-        assert g.shape == w.shape and g.dtype == w.dtype
+        assert g.shape == w.shape
+        assert g.dtype == (jnp.complex64 if jnp.iscomplexobj(w) else jnp.float32)
         assert _rel(g, w) < TOL[dtype]
 
 
@@ -176,11 +206,15 @@ def test_nested_vmap_and_vmapped_ket():
     got = jax.vmap(lambda k: apply_gates_native(k, gl))(kets)
     for i in range(3):
         assert _rel(got[i], _xla(kets[i], gl)) < 1e-5
-    scales = jnp.asarray([1.0, 0.5], jnp.complex64)
-    got2 = jax.vmap(jax.vmap(lambda k, s: apply_gates_native(
-        k, [g._replace(array=g.array * s) for g in gl]), (0, None)), (None, 0))(kets, scales)
+    scales = jnp.asarray([1.0, 0.5], jnp.float32)
+
+    def scaled(s):
+        return [g._replace(array=g.array * s) for g in gl]
+
+    got2 = jax.vmap(jax.vmap(lambda k, s: apply_gates_native(k, scaled(s)), (0, None)),
+                    (None, 0))(kets, scales)
     assert got2.shape == (2, 3, 4, 5, 5)
-    want = _xla(kets[1], [g._replace(array=g.array * scales[0]) for g in gl])
+    want = _xla(kets[1], scaled(scales[0]))
     assert _rel(got2[0, 1], want) < 1e-5
 
 
@@ -196,22 +230,26 @@ def test_density_matrix_layout_matches_xla():
     assert _rel(got, out[:, :, :, None, None] * jnp.conj(out)[:, None, None, :, :]) < 1e-5
 
 
-def test_checkpointed_backward_and_thread_counts_agree(monkeypatch):
+def test_checkpointed_backward_and_thread_counts_agree(monkeypatch, x64):
     rng = np.random.default_rng(11)
     gl = _random_gates(rng, 3, 6, 12, 40, jnp.complex64)
     state = _random_ket(rng, 3, 6, 40, jnp.complex64)
     weights = jnp.asarray(rng.random(state.shape), jnp.float32)
     arrays = [g.array for g in gl]
-    want = jax.grad(_loss, argnums=(1, 2))(_xla, state, arrays, gl, weights)
+    grad = jax.grad(_loss, argnums=(1, 2))
+    want = grad(apply_gates_native, state, arrays, gl, weights)
+    truth = _truth_grads(state, arrays, gl, weights)
+    for g, w in zip(jax.tree_util.tree_leaves(want), jax.tree_util.tree_leaves(truth), strict=True):
+        assert _rel(g, w) < 1e-5
     for env in ({"HYBRIDCV_NATIVE_TAPE_MB": "1"}, {"HYBRIDCV_NATIVE_THREADS": "1"},
                 {"HYBRIDCV_NATIVE_THREADS": "2"}):
         with monkeypatch.context() as m:
             for k, v in env.items():
                 m.setenv(k, v)
-            got = jax.grad(_loss, argnums=(1, 2))(apply_gates_native, state, arrays, gl, weights)
+            got = grad(apply_gates_native, state, arrays, gl, weights)
         for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want),
                         strict=True):
-            assert _rel(g, w) < 1e-5, env
+            assert _rel(g, w) < 1e-6, env
 
 
 def test_batch_one_ket_broadcasts_against_per_sample_gates():

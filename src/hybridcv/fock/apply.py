@@ -99,8 +99,13 @@ def apply_two_mode_blocks(state: jax.Array, blocks: jax.Array, axes: tuple[int, 
 
 
 def apply_to_ket(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:
-    """Apply one gate array (``kind``: ``diag``, ``matrix`` or ``blocks``) to a ket
-    ``(batch, D, ..., D)``; mode k lives on axis ``k + 1``."""
+    """Apply one gate array (``kind``: one of :data:`GATE_KINDS`) to a ket ``(batch, D, ..., D)``;
+    mode k lives on axis ``k + 1``. A real kind (``rmatrix``, ``rparity``, ``rblocks``) is its
+    complex kind with a real array."""
+    if kind in ("rmatrix", "rparity", "rblocks"):
+        kind, arr = kind[1:], jnp.asarray(arr).astype(state.dtype)
+    elif kind == "phase":
+        kind, arr = "diag", jnp.exp(1j * jnp.asarray(arr)).astype(state.dtype)
     if kind == "diag":
         return apply_diagonal(state, arr, axis=modes[0] + 1)
     if kind == "matrix":
@@ -113,9 +118,10 @@ def apply_to_ket(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, 
 
 
 #: gate kinds (hybridcv.fock.circuit.Gate): a single-mode matrix, a diagonal, photon-number
-#: blocks of a two-mode gate, and a single-mode matrix that couples only photon numbers of equal
-#: parity (a squeezer times diagonals; its other entries are taken as zero)
-GATE_KINDS = ("blocks", "diag", "matrix", "parity")
+#: blocks of a two-mode gate, a single-mode matrix that couples only photon numbers of equal
+#: parity (a squeezer times diagonals; its other entries are taken as zero), the real-array
+#: forms of the dense kinds (prefix ``r``), and a phase ``e^{i theta}`` given by its real angles
+GATE_KINDS = ("blocks", "diag", "matrix", "parity", "phase", "rblocks", "rmatrix", "rparity")
 
 
 def parity_mask(cutoff: int) -> np.ndarray:
@@ -127,8 +133,10 @@ def parity_mask(cutoff: int) -> np.ndarray:
 def dm_gate_pairs(kind: str, modes: tuple[int, ...], arr: jax.Array, n_modes: int) -> list:
     """A gate on a batched density matrix (``M`` ket axes, then ``M`` bra axes) as two gates on
     a ``2M``-mode "ket": ``U rho U^dag`` is ``U`` on the ket axes of ``modes`` and ``U^*`` on
-    their bra axes (mode k's bra axis is mode ``M + k``)."""
-    return [(kind, tuple(modes), arr), (kind, tuple(m + n_modes for m in modes), jnp.conj(arr))]
+    their bra axes (mode k's bra axis is mode ``M + k``; for a ``phase`` gate ``U^*`` has the
+    opposite angles)."""
+    bra = -jnp.asarray(arr) if kind == "phase" else jnp.conj(arr)
+    return [(kind, tuple(modes), arr), (kind, tuple(m + n_modes for m in modes), bra)]
 
 
 def apply_to_dm(state: jax.Array, kind: str, arr: jax.Array, modes: tuple[int, ...]) -> jax.Array:

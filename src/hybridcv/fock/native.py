@@ -9,7 +9,10 @@ the kernel, and gradients with respect to gate *parameters* from JAX autodiff of
 
 Gates are ``(kind, modes, array)`` with ``kind`` one of ``"matrix"`` (``(D, D)``), ``"parity"``
 (a ``(D, D)`` matrix coupling only photon numbers of equal parity), ``"diag"`` (``(D,)``) and
-``"blocks"`` (``(2D-1, D, D)``, a photon-number-conserving two-mode gate); an array
+``"blocks"`` (``(2D-1, D, D)``, a photon-number-conserving two-mode gate), or ``"rmatrix"``,
+``"rparity"``, ``"rblocks"``: the same with a *real* array (half the arithmetic; the gate's
+cotangent is then the real part, as JAX defines it for a real input), and ``"phase"``: the
+diagonal ``e^{i theta_n}`` given by its real angles ``theta`` (``(D,)``); an array
 with one more leading axis of the state's batch size is a per-sample gate. The ket is
 ``(B, D, ..., D)``, mode k on axis k + 1. Under ``vmap`` (a seed ensemble) every input gains the
 same leading axes (``vmap_method="broadcast_all"``) and the whole ensemble is one kernel call.
@@ -31,7 +34,13 @@ GATE_KINDS: dict[str, tuple[int, int, int]] = {
     "diag": (1, 1, 1),
     "blocks": (2, 3, 2),
     "parity": (3, 2, 1),
+    "rmatrix": (4, 2, 1),
+    "rparity": (5, 2, 1),
+    "rblocks": (6, 3, 2),
+    "phase": (7, 1, 1),
 }
+#: kinds whose arrays are real (the real counterpart of the ket's dtype)
+REAL_KINDS = ("rmatrix", "rparity", "rblocks", "phase")
 _APPLY = "hybridcv_fock_apply"
 _VJP = "hybridcv_fock_apply_vjp"
 DEFAULT_TAPE_MB = 256
@@ -96,8 +105,9 @@ def _check_gates(state: jax.Array, gates: Sequence[tuple]) -> tuple[int, int, in
         if len(modes) != n_gate_modes or any(not 0 <= m < n_modes for m in modes) or \
                 len(set(modes)) != len(modes):
             raise ValueError(f"gate {i} ({kind}): modes {modes} invalid for a {n_modes}-mode ket")
-        core = {"matrix": (cutoff, cutoff), "parity": (cutoff, cutoff), "diag": (cutoff,),
-                "blocks": (2 * cutoff - 1, cutoff, cutoff)}[kind]
+        core = {"matrix": (cutoff, cutoff), "diag": (cutoff,), "phase": (cutoff,),
+                "blocks": (2 * cutoff - 1, cutoff, cutoff)}[kind.removeprefix("r")
+                                                            .replace("parity", "matrix")]
         shape = tuple(arr.shape)
         if shape[arr.ndim - core_nd:] != core or arr.ndim not in (core_nd, core_nd + 1):
             raise ValueError(f"gate {i} ({kind}): shape {shape}, expected {core} or "
@@ -122,9 +132,15 @@ def apply_gates_native(state: jax.Array, gates: Sequence[tuple]) -> jax.Array:
     n_modes, cutoff, batch = _check_gates(state, gates)
     per_sample = []
     arrays = []
+    real = jnp.finfo(state.dtype).dtype
     for kind, _, arr in gates:
         core_nd = GATE_KINDS[kind][1]
-        arr = jnp.asarray(arr, state.dtype)
+        if kind in REAL_KINDS:
+            if jnp.iscomplexobj(arr):
+                raise TypeError(f"a {kind!r} gate takes a real array, got {jnp.asarray(arr).dtype}")
+            arr = jnp.asarray(arr, real)
+        else:
+            arr = jnp.asarray(arr, state.dtype)
         ps = arr.ndim == core_nd + 1 and arr.shape[0] != 1
         if arr.ndim == core_nd + 1 and not ps:
             arr = arr[0]
