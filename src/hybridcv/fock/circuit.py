@@ -129,6 +129,76 @@ def cv_layer_gates(p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
             + per_wire(kerr[..., :, None] * disp * rot2[..., None, :]))  # K @ D @ diag(R2)
 
 
+def cv_layer_gates_real(p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
+                        dtype=gates.DEFAULT_DTYPE) -> list[Gate]:
+    """The same layer as :func:`cv_layer_gates` with only *real* arrays, for the native kernel.
+
+    Every phase-dressed gate is a real gate between phases: ``BS(theta, phi) = R_2(phi)
+    BS(theta, 0) R_2(-phi)`` (phases on the pair's second mode), ``D(a, phi) = R(phi) D_a
+    R(-phi)``, ``S(r, phi) = R(phi/2) S_r R(-phi/2)``, with the rotations and the Kerr gate as
+    ``phase`` gates given by their angles. :func:`fuse_phases` then merges each run of phases on
+    a mode into one gate. The real dense gates need half the arithmetic of complex ones, and the
+    builders here are real (no complex arithmetic in the traced graph)."""
+    wires = tuple(wires)
+    pairs = rectangular_mesh_pairs(wires) if len(wires) > 1 else []
+    rdt = gates.real_dtype(dtype)
+    n = jnp.arange(cutoff, dtype=rdt)
+
+    def stack(name):
+        return jnp.stack([jnp.asarray(v, rdt) for v in p[name]])
+
+    def phase(w, angles):
+        return Gate("phase", (w,), angles)
+
+    def mesh(theta, phi):
+        if not pairs:
+            return []
+        blocks = gates.beamsplitter_blocks_real(stack(theta), cutoff=cutoff, dtype=dtype)
+        out = []
+        for k, (w1, w2) in enumerate(pairs):
+            ph = stack(phi)[..., k, None] * n
+            out += [phase(w2, -ph), Gate("rblocks", (w1, w2), blocks[..., k, :, :, :]),
+                    phase(w2, ph)]
+        return out
+
+    def per_wire(kind, mats, before, after):
+        out = []
+        for i, w in enumerate(wires):
+            out += [phase(w, before[..., i, :]), Gate(kind, (w,), mats[..., i, :, :]),
+                    phase(w, after[..., i, :])]
+        return out
+
+    phi_r, phi_a = stack("phi_r")[..., None], stack("phi_a")[..., None]
+    sq = gates.squeezing_real(stack("r"), cutoff=cutoff, dtype=dtype)
+    disp = gates.displacement_real(stack("a"), cutoff=cutoff, dtype=dtype)
+    gl = mesh("theta_1", "phi_1")
+    # S R1 = R(phi_r / 2) S_r R(phi_1 - phi_r / 2)
+    gl += per_wire("rparity", sq, (stack("varphi_1")[..., None] - phi_r / 2) * n, phi_r / 2 * n)
+    gl += mesh("theta_2", "phi_2")
+    # K D R2 = K R(phi_a) D_a R(phi_2 - phi_a)
+    gl += per_wire("rmatrix", disp, (stack("varphi_2")[..., None] - phi_a) * n,
+                   phi_a * n + stack("k")[..., None] * n ** 2)
+    return fuse_phases(gl)
+
+
+def fuse_phases(gate_list: Sequence[Gate]) -> list[Gate]:
+    """Merge the ``phase`` gates on each mode between two other gates that touch it into one
+    (their angles add). Exact: a diagonal on one mode commutes with every gate on other modes."""
+    out: list[Gate] = []
+    pending: dict[int, Any] = {}
+    for g in gate_list:
+        if g.kind == "phase":
+            m = g.modes[0]
+            pending[m] = pending[m] + g.array if m in pending else g.array
+            continue
+        for m in g.modes:
+            if m in pending:
+                out.append(Gate("phase", (m,), pending.pop(m)))
+        out.append(g)
+    out += [Gate("phase", (m,), pending[m]) for m in sorted(pending)]
+    return out
+
+
 def apply_cv_layer(state: jax.Array, p: Mapping[str, Any], wires: Sequence[int], cutoff: int,
                    dtype=gates.DEFAULT_DTYPE, layout: str = "ket",
                    kernel: str | None = None) -> jax.Array:
