@@ -104,14 +104,6 @@ def _displacement_real(r: jax.Array, cutoff: int) -> jax.Array:
 
 
 @_gate_jit
-def displacement_real(r, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
-    """The real matrix ``D_r = <m|D(r)|n>`` of a displacement with real amplitude ``r``, in the
-    real dtype matching ``dtype``; ``D(r e^{i phi}) = R(phi) D_r R(-phi)``."""
-    (r,) = _prep(dtype, r)
-    return _displacement_real(r, cutoff)
-
-
-@_gate_jit
 def displacement(r, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
     """Displacement matrix ``D[m, n] = <m|D(r e^{i phi})|n>``, shape ``(*batch, cutoff, cutoff)``.
 
@@ -169,14 +161,6 @@ def _squeezing_real(r: jax.Array, cutoff: int) -> jax.Array:
 
     _, cols = lax.scan(step, (jnp.zeros_like(col0), col0), consts)
     return jnp.concatenate([col0[..., :, None], jnp.moveaxis(cols, 0, -1)], axis=-1)
-
-
-@_gate_jit
-def squeezing_real(r, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
-    """The real matrix ``S_r = <m|S(r)|n>`` of a squeezer with real ``r`` (zero where ``m + n`` is
-    odd), in the real dtype matching ``dtype``; ``S(r e^{i phi}) = R(phi/2) S_r R(-phi/2)``."""
-    (r,) = _prep(dtype, r)
-    return _squeezing_real(r, cutoff)
 
 
 @_gate_jit
@@ -277,29 +261,6 @@ def beamsplitter_blocks(theta, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Arr
     eig = jnp.exp(-1j * (theta[..., None, None] * jnp.asarray(lam, theta.dtype)).astype(dtype))
     blocks = jnp.einsum("Nml,...Nl,Npl->...Nmp", v, eig, jnp.conj(v))
     return blocks * _phase_matrix(-phi, cutoff, dtype)[..., None, :, :]
-
-
-@functools.cache
-def _bs_real_basis(cutoff: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``(A, C, lam)`` with ``A + iC = V_l V_l^dag`` per eigenvector (``(2D-1, D, D, 2D-1)``
-    each), from :func:`_bs_eigenbasis`."""
-    vpad, lam = _bs_eigenbasis(cutoff)
-    outer = np.einsum("Nml,Npl->Nmpl", vpad, np.conj(vpad))
-    return outer.real, outer.imag, lam
-
-
-@_gate_jit
-def beamsplitter_blocks_real(theta, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
-    """The real photon-number blocks of ``BS(theta, 0)``, ``(*batch, 2D-1, D, D)`` in the real
-    dtype matching ``dtype``. ``BS(theta, 0)`` has a real generator, so its blocks are real:
-    ``B = sum_l cos(theta lam_l) A_l + sin(theta lam_l) C_l`` (the real part of the spectral form
-    of :func:`beamsplitter_blocks`, with ``A_l + i C_l = V_l V_l^dag``). ``BS(theta, phi)`` is
-    these blocks between phases on the second mode: ``R_2(phi) BS(theta, 0) R_2(-phi)``."""
-    (theta,) = _prep(dtype, theta)
-    a, c, lam = _bs_real_basis(cutoff)
-    ang = theta[..., None, None] * jnp.asarray(lam, theta.dtype)
-    return (jnp.einsum("Nmpl,...Nl->...Nmp", jnp.asarray(a, theta.dtype), jnp.cos(ang))
-            + jnp.einsum("Nmpl,...Nl->...Nmp", jnp.asarray(c, theta.dtype), jnp.sin(ang)))
 
 
 def beamsplitter(theta, phi, cutoff: int, dtype=DEFAULT_DTYPE) -> jax.Array:
