@@ -62,10 +62,52 @@ inline void gather_rows(T* __restrict tmp, const T* src, const int64_t* base, co
 }
 
 // dst rows of G bases = block (or its transpose, TR) times the rows gathered in x.
+// Real coefficients: MB outputs at a time, so that each gathered row loaded feeds 2 MB FMAs
+// (the real product is otherwise bound by loads, not by the FMA units).
+template <typename T, int W, bool PS, int G, int MB>
+inline void real_rows(T* dst, const T* __restrict x, const int64_t* base, const Block& b,
+                      const Coef<T, W, PS, true>& c, int64_t m0, int64_t sm, int64_t sp) {
+  const int64_t cnt = b.cnt;
+  T ar[MB][G][W] = {}, ai[MB][G][W] = {};
+  for (int64_t p = 0; p < cnt; ++p) {
+#pragma GCC unroll 8
+    for (int g = 0; g < G; ++g) {
+      const T* __restrict xp = x + (g * cnt + p) * 2 * W;
+#pragma GCC unroll 4
+      for (int q = 0; q < MB; ++q) {
+        const int64_t e = b.e0 + (m0 + q) * sm + p * sp;
+#pragma omp simd
+        for (int w = 0; w < W; ++w) {
+          const T cr = c.re(e, w);
+          ar[q][g][w] += cr * xp[w];
+          ai[q][g][w] += cr * xp[W + w];
+        }
+      }
+    }
+  }
+#pragma GCC unroll 4
+  for (int q = 0; q < MB; ++q)
+#pragma GCC unroll 8
+    for (int g = 0; g < G; ++g) {
+      T* o = dst + (base[g] + b.off[m0 + q]) * 2 * W;
+#pragma omp simd
+      for (int w = 0; w < W; ++w) {
+        o[w] = ar[q][g][w];
+        o[W + w] = ai[q][g][w];
+      }
+    }
+}
+
 template <typename T, int W, bool PS, bool TR, int G, bool RE = false>
 inline void block_product(T* dst, const T* __restrict x, const int64_t* base, const Block& b,
                           const Coef<T, W, PS, RE>& c) {
   const int64_t cnt = b.cnt, sm = TR ? b.ldp : b.ldm, sp = TR ? b.ldm : b.ldp;
+  if constexpr (RE) {
+    int64_t m = 0;
+    for (; m + 2 <= cnt; m += 2) real_rows<T, W, PS, G, 2>(dst, x, base, b, c, m, sm, sp);
+    if (m < cnt) real_rows<T, W, PS, G, 1>(dst, x, base, b, c, m, sm, sp);
+    return;
+  }
   for (int64_t m = 0; m < cnt; ++m) {
     T ar[G][W] = {}, ai[G][W] = {};
     for (int64_t p = 0; p < cnt; ++p) {
