@@ -232,7 +232,8 @@ def test_python_dash_m(tmp_path):
 
 def test_import_is_light(tmp_path):
     code = (
-        "import sys, hybridcv.cli.main as m\n"
+        "import importlib, sys\n"
+        "m = importlib.import_module('hybridcv.cli.main')  # the package re-exports main()\n"
         "m.build_parser()\n"
         "heavy = [x for x in ('matplotlib', 'dask', 'pandas', 'sklearn') if x in sys.modules]\n"
         "assert not heavy, heavy\n"
