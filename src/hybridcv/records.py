@@ -165,9 +165,94 @@ def _record_files(folder: Path) -> list[Path]:
     return [p for p in sorted(base.glob("*.json")) if not p.name.startswith(".tmp-")]
 
 
+# ---- bundles: every record of a study in one compact file ------------------------------------
+BUNDLE_SUFFIX = ".jsonl.gz"
+BUNDLE_FORMAT = "hybridcv-records"
+
+
+def is_bundle(path: str | os.PathLike) -> bool:
+    """True for a records bundle file (``*.jsonl.gz``)."""
+    return str(path).endswith(BUNDLE_SUFFIX)
+
+
+def _compact(obj: Any) -> Any:
+    """Floats to 9 significant digits (every float32 value round-trips exactly; float64 values
+    such as wall times keep 9 digits), recursively."""
+    if isinstance(obj, float):
+        return float(f"{obj:.9g}") if np.isfinite(obj) else obj
+    if isinstance(obj, Mapping):
+        return {k: _compact(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_compact(v) for v in obj]
+    return obj
+
+
+def write_bundle(path: str | os.PathLike, records: list[Mapping[str, Any]],
+                 header: Mapping[str, Any] | None = None) -> Path:
+    """Write ``records`` as one gzip-compressed JSON-lines file (``*.jsonl.gz``), atomically:
+    a header line ``{"format": "hybridcv-records", "bundle_version": 1, "n_records": N, ...}``
+    (``header`` adds provenance: the study manifest, the command, the machine, the date), then
+    one record per line, sorted by run id, floats to 9 significant digits. ``hybridcv report``,
+    ``noise`` and ``export`` read it like a study folder."""
+    import gzip
+
+    path = Path(path)
+    if not is_bundle(path):
+        raise ValueError(f"a records bundle is named *{BUNDLE_SUFFIX}, got {str(path)!r}")
+    head = {"format": BUNDLE_FORMAT, "bundle_version": 1, "n_records": len(records),
+            **dict(header or {})}
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".tmp-{path.name}")
+    with gzip.open(tmp, "wt", encoding="utf-8", compresslevel=9) as f:
+        f.write(json.dumps(head, sort_keys=True) + "\n")
+        for rec in sorted(records, key=lambda r: str(r.get("run_id", ""))):
+            f.write(json.dumps(_compact(dict(rec)), sort_keys=True, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def read_bundle(path: str | os.PathLike) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """``(header, records)`` of a bundle; ``ValueError`` naming the file and line when a line is
+    not a record (records are upgraded as when read from a folder)."""
+    import gzip
+
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no such records bundle: {str(path)!r}")
+    try:
+        with gzip.open(path, "rt", encoding="utf-8") as f:
+            lines = f.read().splitlines()
+    except (OSError, EOFError) as exc:
+        raise ValueError(f"{str(path)!r} is not a readable gzip file: {exc}") from None
+    if not lines:
+        raise ValueError(f"{str(path)!r} is empty")
+    try:
+        head = json.loads(lines[0])
+    except json.JSONDecodeError as exc:
+        raise ValueError(f"{str(path)!r} line 1 is not valid JSON: {exc}") from None
+    if not isinstance(head, dict) or head.get("format") != BUNDLE_FORMAT:
+        raise ValueError(f"{str(path)!r} is not a hybridcv records bundle (no header line)")
+    records = []
+    for i, line in enumerate(lines[1:], start=2):
+        where = f"{path}:{i}"
+        try:
+            rec = json.loads(line)
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"{where} is not valid JSON: {exc}") from None
+        records.append(upgrade(rec, where=where))
+    if head.get("n_records", len(records)) != len(records):
+        raise ValueError(f"{str(path)!r}: the header says {head['n_records']} records, the file "
+                         f"holds {len(records)} (truncated?)")
+    return head, records
+
+
 def iter_records(folder: str | os.PathLike) -> Iterator[dict[str, Any]]:
     """Every record of a study or run folder (``<folder>/runs/*.json``, else ``<folder>/*.json``),
-    sorted by file name, upgraded; JSON files that are not records (a manifest) are skipped."""
+    sorted by file name, upgraded; JSON files that are not records (a manifest) are skipped. A
+    records bundle (``*.jsonl.gz``, :func:`write_bundle`) gives its records."""
+    if is_bundle(folder):
+        yield from read_bundle(folder)[1]
+        return
     for p in _record_files(Path(folder)):
         rec = read_json(p)
         if isinstance(rec, dict) and "metrics" in rec and "spec" in rec:
@@ -175,7 +260,8 @@ def iter_records(folder: str | os.PathLike) -> Iterator[dict[str, Any]]:
 
 
 def load_records(folder: str | os.PathLike) -> list[dict[str, Any]]:
-    """All records of a folder; ``FileNotFoundError``/``ValueError`` naming it if there are none."""
+    """All records of a folder or a bundle; ``FileNotFoundError``/``ValueError`` naming it if
+    there are none."""
     base = Path(folder)
     if not base.exists():
         raise FileNotFoundError(f"no such folder: {str(base)!r}")
@@ -186,9 +272,10 @@ def load_records(folder: str | os.PathLike) -> list[dict[str, Any]]:
 
 
 def records_or_file(source: str | os.PathLike) -> list[dict[str, Any]]:
-    """The records of a folder (:func:`load_records`) or the one record of a ``.json`` file."""
+    """The records of a folder or bundle (:func:`load_records`) or the one record of a ``.json``
+    file."""
     path = Path(source)
-    return [read_record(path)] if path.is_file() else load_records(path)
+    return [read_record(path)] if path.is_file() and not is_bundle(path) else load_records(path)
 
 
 # ---- record -> network -----------------------------------------------------------------------

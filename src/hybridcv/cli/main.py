@@ -20,6 +20,7 @@ import importlib
 import json
 import logging
 import os
+import shlex
 import sys
 from collections.abc import Sequence
 
@@ -166,6 +167,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     _show_library_log()
     try:
         args = parser.parse_args(None if argv is None else list(argv))
+        args.command_line = shlex.join([PROG, *(sys.argv[1:] if argv is None else argv)])
     except SystemExit as exc:  # --help, --version and usage errors (code 2)
         return _exit_code(exc.code)
     try:

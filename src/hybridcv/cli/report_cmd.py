@@ -39,8 +39,12 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p = subparsers.add_parser(NAME, help="statistics, figures and report.html of a study",
                               description=DESCRIPTION, epilog=EPILOG,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("dir", metavar="DIR", help="study folder (holding runs/*.json)")
-    p.add_argument("--output", "-o", metavar="OUT", help="report folder (default DIR/report)")
+    p.add_argument("dir", metavar="DIR", help="study folder (holding runs/*.json), or a records "
+                                             "bundle (*.jsonl.gz, from 'sweep collect --format "
+                                             "records')")
+    p.add_argument("--output", "-o", metavar="OUT",
+                   help="report folder (default DIR/report; for a bundle NAME.jsonl.gz, "
+                        "./NAME-report)")
     p.add_argument("--metric", choices=("max_val_acc", "final_val_acc"), default="max_val_acc",
                    help="the accuracy judged per run (default: max over epochs, as the paper)")
     p.add_argument("--title", help="report title (default: from the study's name)")
@@ -51,20 +55,32 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
 def run(args: argparse.Namespace) -> int:
     """Execute ``hybridcv report``; returns the exit code."""
     from hybridcv.analysis.report import write_report
+    from hybridcv.records import BUNDLE_SUFFIX, is_bundle, read_bundle
     from hybridcv.sweep.results import collect_table, study_status
 
     base = Path(args.dir)
     table = collect_table(base)
     context: dict[str, Any] = {"folder": str(base)}
     name = base.resolve().name
-    try:
-        st = study_status(base)
-        name = st.name
-        context["status"] = (f"{st.done} of {st.runs} runs done, {st.pending} pending, "
-                             f"{st.failed} failed")
-    except (FileNotFoundError, ValueError):
-        pass
-    out = Path(args.output) if args.output else base / "report"
+    if is_bundle(base):
+        head = read_bundle(base)[0]
+        name = head.get("manifest", {}).get("study", {}).get("name", name)
+        context["status"] = (f"{head['n_records']} records from {head.get('source', '?')}, "
+                             f"collected {head.get('created', '?')}")
+    else:
+        try:
+            st = study_status(base)
+            name = st.name
+            context["status"] = (f"{st.done} of {st.runs} runs done, {st.pending} pending, "
+                                 f"{st.failed} failed")
+        except (FileNotFoundError, ValueError):
+            pass
+    if args.output:
+        out = Path(args.output)
+    elif is_bundle(base):
+        out = Path(base.name.removesuffix(BUNDLE_SUFFIX) + "-report")
+    else:
+        out = base / "report"
     res = write_report(table, out, title=args.title or f"hybridcv study {name!r}",
                        metric=args.metric, context=context)
     print(f"{len(table)} runs -> {res['html']} (+ {len(res['files']) - 1} files in {out})")

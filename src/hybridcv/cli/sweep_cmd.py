@@ -111,17 +111,23 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     st.add_argument("--json", action="store_true", help="print JSON instead of a table")
     st.set_defaults(func=run)
 
-    c = sub.add_parser("collect", help="write the table of all runs (Parquet and CSV)",
+    c = sub.add_parser("collect", help="write the table of all runs (Parquet and CSV), or "
+                                       "every record in one file",
                        description="Write one table of every run in a study folder, a row per "
                                    "run: kind, modes, layers, cutoff, n_params, seed, "
                                    "max_val_acc (over epochs), final_val_acc, final_train_acc, "
-                                   "min_trace, wall_time_s, run_id and more.")
+                                   "min_trace, wall_time_s, run_id and more. --format records "
+                                   "writes every full record instead (metrics per epoch, initial "
+                                   "and final parameters, a_max, trace, timings, versions) into "
+                                   "one compact PREFIX.jsonl.gz with the study's manifest, which "
+                                   "report, noise and export read like the folder.")
     c.add_argument("dir", metavar="DIR", help="study folder")
     c.add_argument("--output", "-o", metavar="PREFIX",
-                   help="write PREFIX.parquet / PREFIX.csv (default DIR/results)")
+                   help="write PREFIX.parquet / PREFIX.csv / PREFIX.jsonl.gz (default "
+                        "DIR/results)")
     c.add_argument("--format", default=None, metavar="LIST",
-                   help="comma-separated: parquet, csv (default both; CSV only, with a note, "
-                        "where pyarrow is not installed)")
+                   help="comma-separated: parquet, csv, records (default parquet,csv; CSV only, "
+                        "with a note, where pyarrow is not installed)")
     c.set_defaults(func=run)
     return p
 
@@ -183,7 +189,7 @@ def run_status(args: argparse.Namespace) -> int:
 
 
 def run_collect(args: argparse.Namespace) -> int:
-    from hybridcv.sweep.results import collect_table, write_table
+    from hybridcv.sweep.results import collect_table, write_records_bundle, write_table
 
     if args.format is None:
         try:
@@ -195,13 +201,22 @@ def run_collect(args: argparse.Namespace) -> int:
                   "only", file=sys.stderr)
             args.format = "csv"
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
-    bad = [f for f in formats if f not in ("parquet", "csv")]
+    bad = [f for f in formats if f not in ("parquet", "csv", "records")]
     if bad or not formats:
-        raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv")
+        raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv, records")
     base = _study_dir(args.dir)
-    df = collect_table(base)
-    paths = write_table(df, args.output or base / "results", formats)
-    print(f"{len(df)} runs -> {', '.join(map(str, paths))}")
+    prefix = Path(args.output) if args.output else base / "results"
+    paths: list[Path] = []
+    tables = tuple(f for f in formats if f != "records")
+    n = None
+    if tables:
+        df = collect_table(base)
+        paths += write_table(df, prefix, tables)
+        n = len(df)
+    if "records" in formats:
+        bundle, n = write_records_bundle(base, prefix, command=args.command_line)
+        paths.append(bundle)
+    print(f"{n} runs -> {', '.join(map(str, paths))}")
     return 0
 
 

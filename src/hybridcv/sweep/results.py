@@ -14,8 +14,9 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hybridcv.records import RUNS_DIR, iter_records
-from hybridcv.sweep.executors import read_manifest
+from hybridcv.io import read_json
+from hybridcv.records import RUNS_DIR, is_bundle, iter_records
+from hybridcv.sweep.executors import MANIFEST, read_manifest
 from hybridcv.sweep.worker import ERRORS_DIR, error_path
 
 __all__ = ["TABLE_COLUMNS", "SizeStatus", "StudyStatus", "collect_table", "study_status",
@@ -144,13 +145,14 @@ def _row(rec: dict[str, Any]) -> dict[str, Any]:
 
 
 def collect_table(study_dir: str | os.PathLike) -> Any:
-    """Every record of ``study_dir`` as a pandas DataFrame, a row per run (:data:`TABLE_COLUMNS`),
-    sorted by kind, modes, layers, cutoff, seed. ``ValueError`` if there is no record."""
+    """Every record of ``study_dir`` (a study folder or a records bundle) as a pandas DataFrame, a
+    row per run (:data:`TABLE_COLUMNS`), sorted by kind, modes, layers, cutoff, seed.
+    ``ValueError`` if there is no record."""
     import pandas as pd
 
     base = Path(study_dir)
-    if not base.is_dir():
-        raise FileNotFoundError(f"no such study folder: {str(base)!r}")
+    if not (base.is_dir() or (is_bundle(base) and base.is_file())):
+        raise FileNotFoundError(f"no such study folder or records bundle: {str(base)!r}")
     rows = [_row(r) for r in iter_records(base)]
     if not rows:
         raise ValueError(f"{str(base)!r} holds no run records yet ({RUNS_DIR}/*.json)")
@@ -164,6 +166,32 @@ def collect_table(study_dir: str | os.PathLike) -> Any:
                         na_position="first", kind="stable").reset_index(drop=True)
     df["kind"] = df["kind"].astype(str)
     return df
+
+
+def write_records_bundle(study_dir: str | os.PathLike, prefix: str | os.PathLike,
+                         command: str = "") -> tuple[Path, int]:
+    """Every record of a study folder in one ``PREFIX.jsonl.gz`` (:func:`hybridcv.records.
+    write_bundle`), with the folder's manifest and where, when and how it was made in the
+    header; returns ``(path, number of records)``."""
+    import platform
+    import time
+
+    from hybridcv.records import BUNDLE_SUFFIX, load_records, versions, write_bundle
+
+    base = Path(study_dir)
+    records = load_records(base)
+    header: dict[str, Any] = {
+        "created": time.strftime("%Y-%m-%dT%H:%M:%S%z"), "command": command,
+        "machine": {"node": platform.node(), "system": platform.platform(),
+                    "processor": platform.processor() or platform.machine(),
+                    "cpus": os.cpu_count()},
+        "versions": versions(), "source": str(base),
+    }
+    manifest = base / MANIFEST
+    if manifest.is_file():
+        header["manifest"] = read_json(manifest)
+    path = Path(str(prefix) + BUNDLE_SUFFIX)
+    return write_bundle(path, records, header), len(records)
 
 
 def write_table(df: Any, prefix: str | os.PathLike, formats: tuple[str, ...] = ("parquet", "csv")

@@ -1,0 +1,80 @@
+"""Records bundles (*.jsonl.gz): one compact file per study that report, noise and export read
+like the study folder (issue 16: the study shipped as data)."""
+
+from __future__ import annotations
+
+import gzip
+import shutil
+
+import numpy as np
+import pytest
+
+from conftest import DATA
+from hybridcv.cli.main import main
+from hybridcv.records import load_records, read_bundle, write_bundle
+
+V1 = DATA / "records_v1"
+
+
+def _leaves(tree):
+    if isinstance(tree, dict):
+        return [x for k in sorted(tree) for x in _leaves(tree[k])]
+    if isinstance(tree, list):
+        return [x for v in tree for x in _leaves(v)]
+    return [tree]
+
+
+@pytest.fixture
+def study(tmp_path):
+    """A copy of a small study folder (tests/data/records_v1: 3 study records + 1 lossy)."""
+    return shutil.copytree(V1, tmp_path / "study")
+
+
+def test_collect_records_round_trips_every_record(study, tmp_path):
+    assert main(["sweep", "collect", str(study), "--format", "records", "-o",
+                 str(tmp_path / "all")]) == 0
+    path = tmp_path / "all.jsonl.gz"
+    head, records = read_bundle(path)
+    assert head["format"] == "hybridcv-records" and head["n_records"] == len(records)
+    assert head["manifest"]["study"]["name"] and head["machine"]["cpus"] >= 1
+    assert "hybridcv" in head["versions"] and head["command"].startswith("hybridcv sweep collect")
+    folder = {r["run_id"]: r for r in load_records(study)}
+    assert sorted(folder) == [r["run_id"] for r in records]
+    for rec in records:
+        want = folder[rec["run_id"]]
+        assert rec["spec"] == want["spec"] and rec["seed"] == want["seed"]
+        for key in ("params", "initial_params"):  # float32 values survive 9 digits exactly
+            for a, b in zip(_leaves(rec[key]), _leaves(want[key]), strict=True):
+                np.testing.assert_array_equal(np.float32(a), np.float32(b))
+        for key, values in want["metrics"].items():
+            np.testing.assert_array_equal(np.asarray(rec["metrics"][key], np.float32),
+                                          np.asarray(values, np.float32))
+    assert load_records(path) == records
+
+
+def test_report_on_the_bundle_equals_the_report_on_the_folder(study, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "collect", str(study), "--format", "records", "-o", "all"]) == 0
+    assert main(["report", str(study), "-o", "from-folder"]) == 0
+    assert main(["report", "all.jsonl.gz"]) == 0  # default output: ./all-report
+    for name in ("overall.csv", "stats.csv", "matched.csv"):
+        assert (tmp_path / "all-report" / name).read_text() == (
+            tmp_path / "from-folder" / name).read_text(), name
+
+
+def test_a_truncated_or_foreign_bundle_is_named(tmp_path):
+    path = tmp_path / "x.jsonl.gz"
+    rec = {"spec": {"kind": "classical", "modes": 1, "layers": 1}, "metrics": {}, "run_id": "a"}
+    write_bundle(path, [rec, dict(rec, run_id="b")])
+    lines = gzip.decompress(path.read_bytes()).decode().splitlines()
+    path.write_bytes(gzip.compress("\n".join(lines[:-1]).encode()))
+    with pytest.raises(ValueError, match="header says 2 records.*holds 1"):
+        read_bundle(path)
+    path.write_bytes(gzip.compress(b'{"a": 1}\n'))
+    with pytest.raises(ValueError, match="not a hybridcv records bundle"):
+        read_bundle(path)
+    path.write_bytes(b"not gzip")
+    with pytest.raises(ValueError, match="not a readable gzip"):
+        read_bundle(path)
+    with pytest.raises(ValueError, match="named \\*.jsonl.gz"):
+        write_bundle(tmp_path / "x.json", [rec])
