@@ -78,3 +78,17 @@ def test_a_truncated_or_foreign_bundle_is_named(tmp_path):
         read_bundle(path)
     with pytest.raises(ValueError, match="named \\*.jsonl.gz"):
         write_bundle(tmp_path / "x.json", [rec])
+
+
+def test_restore_then_resume_trains_nothing_already_in_the_bundle(study, tmp_path):
+    assert main(["sweep", "collect", str(study), "--format", "records", "-o",
+                 str(tmp_path / "all")]) == 0
+    fresh = tmp_path / "fresh"
+    assert main(["sweep", "restore", str(tmp_path / "all.jsonl.gz"), "-o", str(fresh)]) == 0
+    assert sorted(p.name for p in (fresh / "runs").glob("*.json")) == sorted(
+        p.name for p in (study / "runs").glob("*.json"))
+    assert (fresh / "study.json").is_file()
+    from hybridcv.sweep.results import study_status
+
+    assert study_status(fresh).pending == study_status(study).pending == 0
+    assert main(["sweep", "restore", str(tmp_path / "all.jsonl.gz"), "-o", str(fresh)]) == 0

@@ -73,7 +73,8 @@ exit status: 0 success, 1 some tasks failed (see 'sweep status'), 2 bad input,
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
-    """Add the ``sweep`` subparser (``run``, ``status``, ``collect``) and set ``func=run``."""
+    """Add the ``sweep`` subparser (``run``, ``status``, ``collect``, ``restore``) and set
+    ``func=run``."""
     p = subparsers.add_parser(
         NAME, help="run a study of many networks, show its status, collect its table",
         description=DESCRIPTION, epilog=EPILOG,
@@ -129,6 +130,15 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="comma-separated: parquet, csv, records (default parquet,csv; CSV only, "
                         "with a note, where pyarrow is not installed)")
     c.set_defaults(func=run)
+
+    rs = sub.add_parser("restore", help="write a records bundle back into a study folder",
+                        description="Write every record of a bundle (from 'sweep collect "
+                                    "--format records') into a study folder, with the study's "
+                                    "manifest, so that 'sweep run' resumes the study where the "
+                                    "bundle stopped. Records already in the folder are kept.")
+    rs.add_argument("bundle", metavar="BUNDLE", help="records bundle (*.jsonl.gz)")
+    rs.add_argument("--output", "-o", metavar="DIR", required=True, help="study folder")
+    rs.set_defaults(func=run)
     return p
 
 
@@ -220,7 +230,16 @@ def run_collect(args: argparse.Namespace) -> int:
     return 0
 
 
-ACTIONS = {"run": run_run, "status": run_status, "collect": run_collect}
+def run_restore(args: argparse.Namespace) -> int:
+    from hybridcv.sweep.results import restore_records_bundle
+
+    written, present = restore_records_bundle(args.bundle, args.output)
+    print(f"{written} records restored into {args.output} ({present} were already there)")
+    return 0
+
+
+ACTIONS = {"run": run_run, "status": run_status, "collect": run_collect,
+           "restore": run_restore}
 
 
 def run(args: argparse.Namespace) -> int:

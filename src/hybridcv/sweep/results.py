@@ -194,6 +194,30 @@ def write_records_bundle(study_dir: str | os.PathLike, prefix: str | os.PathLike
     return write_bundle(path, records, header), len(records)
 
 
+def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLike
+                           ) -> tuple[int, int]:
+    """Write the records of a bundle back into a study folder (``runs/<run_id>.json``, and its
+    manifest when the folder has none), so that ``sweep run`` resumes where the bundle's study
+    stopped; records already in the folder are left alone. Returns ``(written, present)``."""
+    from hybridcv.records import has_record, read_bundle, write_record
+    from hybridcv.sweep.executors import write_manifest
+    from hybridcv.sweep.study_file import study_from_dict
+
+    head, records = read_bundle(bundle)
+    out = Path(study_dir)
+    manifest = head.get("manifest")
+    if manifest and not (out / MANIFEST).is_file():
+        write_manifest(study_from_dict(manifest["study"]), out)
+    written = present = 0
+    for rec in records:
+        if has_record(out, rec["run_id"]):
+            present += 1
+            continue
+        write_record(out, dict(rec))
+        written += 1
+    return written, present
+
+
 def write_table(df: Any, prefix: str | os.PathLike, formats: tuple[str, ...] = ("parquet", "csv")
                 ) -> list[Path]:
     """Write ``df`` as ``<prefix>.parquet`` and/or ``<prefix>.csv``; returns the paths.
