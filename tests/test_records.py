@@ -14,7 +14,6 @@ from hybridcv.cli.main import main
 from hybridcv.data import load_dataset
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 from hybridcv.records import (
-    RECORD_VERSION,
     load_records,
     read_record,
     record_network,
@@ -57,7 +56,7 @@ def test_version_1_upgrade_fixes_the_parameter_count_of_other_widths():
     raw = {**hybrid, "spec": {**hybrid["spec"], "n_in": 3, "n_out": 2}, "n_params": 60}
     # version 1 counted 5M(8 + 1) + L(7M) + 4(M + 1) = 60 whatever the widths
     assert upgrade(raw)["n_params"] == 5 * 4 + 7 + 2 * 2 == 31
-    v2 = {**raw, "n_params": 12345, "record_version": RECORD_VERSION}
+    v2 = {**raw, "n_params": 12345, "record_version": 2}
     assert upgrade(v2)["n_params"] == 12345  # version 2 is taken as written
 
 
@@ -113,3 +112,26 @@ def test_tree_lists_round_trip_and_run_id_stability():
     spec = {"kind": "classical", "modes": 1, "layers": 1}
     assert run_id(spec, {"epochs": 1}, 0) == run_id(spec, {"epochs": 1}, 0, {})
     assert run_id(spec, {"epochs": 1}, 0) != run_id(spec, {"epochs": 1}, 0, {"loss": 0.5})
+
+
+def test_select_hybrid_picks_one_and_lists_the_matches():
+    from hybridcv.records import select_hybrid
+
+    def rec(rid, seed, modes, cutoff, kind="hybrid"):
+        spec = {"kind": kind, "modes": modes, "layers": 1}
+        if kind == "hybrid":
+            spec["cutoff"] = cutoff
+        return {"run_id": rid, "seed": seed, "spec": spec}
+
+    recs = [rec("a", 0, 2, 5), rec("b", 0, 2, 11), rec("c", 1, 2, 11), rec("d", 0, 3, 5),
+            rec("e", 0, 2, None, "classical")]
+    assert select_hybrid(recs, "S", seed=0, modes=2, cutoff=11)["run_id"] == "b"
+    assert select_hybrid(recs, "S", run_id="d")["run_id"] == "d"
+    with pytest.raises(ValueError, match=r"3 hybrid runs in 'S' match; .*a \(M2 L1 c5 seed 0\), "
+                                         r"b \(M2 L1 c11 seed 0\), d \(M3 L1 c5 seed 0\)$"):
+        select_hybrid(recs, "S", seed=0)  # the three matches listed, not every run
+    with pytest.raises(ValueError, match=r"no hybrid run in 'S' matches the selection; hybrid "
+                                         r"runs there: a "):
+        select_hybrid(recs, "S", seed=7)
+    with pytest.raises(ValueError, match=r"no hybrid run in 'S' \(only hybrid networks"):
+        select_hybrid(recs[-1:], "S")

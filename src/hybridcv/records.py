@@ -1,30 +1,48 @@
-"""Run records: the schema and its version, run ids, parameter trees as JSON lists, reading and
-writing records, and a record back to its network.
+"""Run records: the schema and its version, run ids, parameter trees as JSON lists, reading,
+validating and writing records, and a record back to its network.
 
 A record is a plain JSON dict, one per trained network (one spec and one seed), written by
 :func:`hybridcv.train.run.train_records` and stored as ``<folder>/runs/<run_id>.json``::
 
-    record_version  2 (this module reads 1 and 2)
+    record_version  3 (this module reads 1, 2 and 3)
     run_id          16 hex digits: sha256 of the canonical (spec, train_config, seed, options)
     spec            the network spec (``spec.to_dict()``)
     train_config    the training settings (``TrainConfig.to_dict()``)
     seed            the run's seed
     options         the run options that differ from the paper's ideal network (loss,
                     detector_efficiency, shots, train_noise_bits); ``{}`` for a plain run
+    status          "ok", or "diverged": a loss or parameter became non-finite (NaN, inf)
+    diverged_epoch  the first epoch with a non-finite value (0: the untrained network), or null
     a_max, n_params, metrics (per epoch, index 0 = untrained), max_val_acc, argmax_val_epoch,
     final_val_acc, final_train_acc, min_trace, initial_params, params, ensemble_size,
     ensemble_wall_time_s, wall_time_s, device, versions; study and task_id when a study made it
+    checkpoints     optional: ``{"195": params, ...}``, the parameters after each epoch the run
+                    was asked to keep (``TrainConfig.checkpoint_epochs``) besides 0 and the last
 
-**Versions.** Version 2 (issue 12) always carries ``options`` and a parameter count that honours
-the spec's ``n_in``/``n_out``. Version-1 records (no ``options`` key for a plain run, and an
-``n_params`` that ignored non-default widths) are upgraded on reading by :func:`upgrade`; their
-run ids are unchanged, so existing study folders resume and report as before.
+Records are strict JSON: never a bare ``NaN``. A diverged run keeps its metrics up to the epoch
+before it diverged and ``null`` from there on; its summaries (``max_val_acc``, ...,
+``min_trace``) are ``null``, and ``params`` are the last finite parameters (training stopped
+there). A diverged run has no trained network: :func:`record_network` refuses its ``params``.
+
+**Versions.** Version 3 (issue 13) always carries ``status``. Version 2 (issue 12) always
+carries ``options`` and a parameter count that honours the spec's ``n_in``/``n_out``. Older
+records are upgraded on reading by :func:`upgrade`: version 1 gets ``options`` and its
+``n_params`` recomputed; versions 1 and 2 get a ``status`` (``diverged`` where they hold a
+non-finite number, which is then replaced by ``null``). Run ids never change, so existing study
+folders resume and report as before.
+
+**Validation.** Every reader (:func:`read_record`, :func:`iter_records`) checks each file --
+it parses, it is a record of a readable version, its keys have the right types, and in a
+``runs/`` folder its contents hash to its file name -- and raises :class:`RecordError` naming
+the file: ``damaged`` (retrain it: ``hybridcv sweep run`` moves it aside and does) or
+``unreadable`` (a newer version: upgrade hybridcv).
 """
 
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import platform
 from collections.abc import Iterator, Mapping
@@ -34,14 +52,21 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from hybridcv.io import read_json, write_json_atomic
+from hybridcv.io import json_safe, read_json, write_json_atomic
 from hybridcv.models.spec import Spec, spec_from_dict
 
-RECORD_VERSION = 2
-READABLE_VERSIONS = (1, 2)
+RECORD_VERSION = 3
+READABLE_VERSIONS = (1, 2, 3)
 RUNS_DIR = "runs"
 #: keys every record has (any version); reading a file without them is an error naming it
 REQUIRED_KEYS = ("spec", "metrics")
+#: what a record's ``status`` may be
+STATUSES = ("ok", "diverged")
+#: the per-epoch metrics of every record
+METRIC_KEYS = ("train_loss", "train_acc", "val_loss", "val_acc", "min_trace")
+#: a record's summaries of its metrics (``null`` for a diverged run)
+SUMMARY_KEYS = ("max_val_acc", "argmax_val_epoch", "final_val_acc", "final_train_acc",
+                "min_trace")
 #: libraries whose versions a record keeps
 VERSIONED_PACKAGES = ("hybridcv", "jax", "jaxlib", "optax", "numpy", "scikit-learn")
 
@@ -115,27 +140,162 @@ def record_version(record: Mapping[str, Any]) -> int:
     return int(record.get("record_version", 1))
 
 
+class RecordError(ValueError):
+    """A record file that cannot be used, naming it. ``kind``: ``"damaged"`` (not JSON, not a
+    record, wrong types, contents that do not match its name: retrain it) or ``"unreadable"``
+    (a record_version this build does not read: upgrade hybridcv; never retrained over)."""
+
+    def __init__(self, where: str, reason: str, kind: str = "damaged"):
+        self.where, self.reason, self.kind = where, reason, kind
+        super().__init__(f"{where}: {reason}")
+
+
+def _is_number(v: Any) -> bool:
+    return isinstance(v, int | float) and not isinstance(v, bool)
+
+
+def _finite(v: Any) -> bool:
+    return _is_number(v) and math.isfinite(v)
+
+
+def _tree_finite(tree: Any) -> bool:
+    """True when every leaf of a nested dict/list tree is a finite number."""
+    if isinstance(tree, Mapping):
+        return all(_tree_finite(v) for v in tree.values())
+    if isinstance(tree, list | tuple):
+        return all(_tree_finite(v) for v in tree)
+    return _finite(tree)
+
+
+def first_nonfinite_epoch(metrics: Mapping[str, Any]) -> int | None:
+    """The first epoch at which any metric is non-finite (or ``null``), else ``None``."""
+    first = None
+    for values in metrics.values():
+        for i, v in enumerate(values):
+            if not _finite(v):
+                first = i if first is None else min(first, i)
+                break
+    return first
+
+
+def mark_diverged(record: dict[str, Any], epoch: int) -> dict[str, Any]:
+    """Make ``record`` (in place) the record of a run that diverged at ``epoch``: status
+    ``diverged``, metrics ``null`` from that epoch on (and wherever non-finite), summaries
+    ``null``, and no non-finite number left anywhere. Returns it."""
+    record["status"] = "diverged"
+    record["diverged_epoch"] = int(epoch)
+    record["metrics"] = {k: [v if i < epoch and _finite(v) else None for i, v in enumerate(vs)]
+                         for k, vs in record["metrics"].items()}
+    for k in SUMMARY_KEYS:
+        record[k] = None
+    for k in ("params", "initial_params"):
+        if k in record:
+            record[k] = json_safe(record[k])
+    return record
+
+
+def record_status(record: Mapping[str, Any]) -> str:
+    """``"ok"`` or ``"diverged"`` (records of any version, upgraded or not)."""
+    return str(record.get("status", "ok"))
+
+
+def is_diverged(record: Mapping[str, Any]) -> bool:
+    return record_status(record) == "diverged"
+
+
+def _check_schema(record: Mapping[str, Any], where: str) -> None:
+    """The types of a record's keys (after upgrading); :class:`RecordError` naming the key."""
+    def bad(msg: str) -> RecordError:
+        return RecordError(where, f"damaged record: {msg}")
+
+    spec = record["spec"]
+    if not isinstance(spec, Mapping) or "kind" not in spec:
+        raise bad(f"'spec' must be a network spec with a 'kind', got {spec!r}"[:200])
+    try:
+        spec_from_dict(dict(spec))
+    except (TypeError, ValueError, KeyError) as exc:
+        raise bad(f"invalid spec: {exc}") from None
+    for key in ("train_config", "options"):  # where present (a summary record may lack them)
+        if key in record and not isinstance(record[key], Mapping):
+            raise bad(f"{key!r} must be a table, got {record[key]!r}"[:200])
+    seed = record.get("seed", 0)
+    if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
+        raise bad(f"'seed' must be an integer >= 0, got {seed!r}")
+    metrics = record["metrics"]
+    if not isinstance(metrics, Mapping):
+        raise bad(f"'metrics' must be a table of per-epoch lists ({', '.join(METRIC_KEYS)})")
+    lengths = set()
+    for k in metrics:
+        vs = metrics[k]
+        if not isinstance(vs, list) or not vs or not all(v is None or _is_number(v) for v in vs):
+            raise bad(f"metrics[{k!r}] must be a non-empty list of numbers")
+        lengths.add(len(vs))
+    if len(lengths) > 1:
+        raise bad("the per-epoch metrics have different lengths")
+    status = record.get("status")
+    if status not in STATUSES:
+        raise bad(f"status {status!r} not in {list(STATUSES)}")
+    if status == "ok":
+        if first_nonfinite_epoch(metrics) is not None:
+            raise bad("status 'ok' with a null or non-finite metric")
+        for k in SUMMARY_KEYS:
+            if k in record and not _finite(record[k]):
+                raise bad(f"{k!r} must be a finite number, got {record[k]!r}")
+        for k in ("params", "initial_params"):
+            if k in record and not (isinstance(record[k], Mapping) and _tree_finite(record[k])):
+                raise bad(f"{k!r} must be a tree of finite numbers")
+    else:
+        ep = record.get("diverged_epoch")
+        if ep is not None and (isinstance(ep, bool) or not isinstance(ep, int) or ep < 0):
+            raise bad(f"diverged_epoch must be an epoch >= 0 (or null), got {ep!r}")
+    rid = record.get("run_id")
+    if rid is not None and not isinstance(rid, str):
+        raise bad(f"'run_id' must be a string, got {rid!r}")
+
+
 def upgrade(record: Mapping[str, Any], where: str = "record") -> dict[str, Any]:
     """The record in the current schema (a new dict; ``record_version`` keeps the version it
-    was written with). Version 1 -> 2: ``options`` becomes ``{}`` when absent, and ``n_params``
-    is recomputed from the spec (version 1 ignored ``n_in``/``n_out``). ``ValueError`` naming
-    ``where`` for a record without the required keys or of an unknown (newer) version."""
+    was written with), validated. Version 1 -> 2: ``options`` becomes ``{}`` when absent, and
+    ``n_params`` is recomputed from the spec (version 1 ignored ``n_in``/``n_out``). Versions 1
+    and 2 -> 3: ``status`` is ``diverged`` (:func:`mark_diverged`) where a metric or parameter
+    is non-finite, else ``ok``. :class:`RecordError` (a ``ValueError``) naming ``where`` for
+    something that is not a record, of an unknown (newer) version, or of the wrong types."""
     if not isinstance(record, Mapping):
-        raise ValueError(f"{where}: a run record is a JSON object, got {type(record).__name__}")
+        raise RecordError(where, f"damaged record: a run record is a JSON object, got "
+                                 f"{type(record).__name__}")
     missing = [k for k in REQUIRED_KEYS if k not in record]
     if missing:
-        raise ValueError(f"{where}: not a run record (missing {', '.join(missing)})")
-    version = record_version(record)
+        raise RecordError(where, f"not a run record (missing {', '.join(missing)})")
+    raw_version = record.get("record_version", 1)
+    if isinstance(raw_version, bool) or not isinstance(raw_version, int):
+        raise RecordError(where, f"damaged record: record_version {raw_version!r} is not an "
+                                 "integer")
+    version = raw_version
     if version not in READABLE_VERSIONS:
-        raise ValueError(f"{where}: record_version {version} is not readable by this hybridcv "
-                         f"(it reads {', '.join(map(str, READABLE_VERSIONS))}); upgrade hybridcv")
+        raise RecordError(where, f"record_version {version} is not readable by this hybridcv "
+                                 f"(it reads {', '.join(map(str, READABLE_VERSIONS))}); upgrade "
+                                 "hybridcv", kind="unreadable")
     out = dict(record)
     if version == 1:
         out.setdefault("options", {})
         try:
             out["n_params"] = spec_from_dict(out["spec"]).n_params
-        except (TypeError, ValueError, KeyError) as exc:
-            raise ValueError(f"{where}: invalid spec {out['spec']!r}: {exc}") from None
+        except (TypeError, ValueError, KeyError, AttributeError) as exc:
+            raise RecordError(where, f"damaged record: invalid spec {out['spec']!r}: {exc}"
+                              ) from None
+    if version < 3 and out.get("status") not in STATUSES:  # a status already there is kept
+        metrics = out.get("metrics")
+        if isinstance(metrics, Mapping) and all(isinstance(v, list) for v in metrics.values()):
+            epoch = first_nonfinite_epoch(metrics)
+            if epoch is None and not all(_tree_finite(out[k]) for k in ("params", "initial_params")
+                                         if isinstance(out.get(k), Mapping)):
+                epoch = max(len(next(iter(metrics.values()), [])) - 1, 0)
+            if epoch is None:
+                out["status"], out["diverged_epoch"] = "ok", None
+            else:
+                out["metrics"] = dict(metrics)
+                mark_diverged(out, epoch)
+    _check_schema(out, where)
     return out
 
 
@@ -145,24 +305,91 @@ def record_path(folder: str | os.PathLike, rid: str) -> Path:
 
 
 def has_record(folder: str | os.PathLike, rid: str) -> bool:
+    """True when ``<folder>/runs/<rid>.json`` exists (readable or not: see
+    :func:`record_state`)."""
     return record_path(folder, rid).exists()
+
+
+#: where :func:`move_aside` keeps damaged records (``<folder>/damaged/``)
+DAMAGED_DIR = "damaged"
+
+
+def record_state(folder: str | os.PathLike, rid: str) -> str:
+    """What ``<folder>/runs/<rid>.json`` holds: ``"missing"``, ``"ok"``, ``"diverged"``,
+    ``"damaged"`` (not a valid record of that run: retrain it) or ``"unreadable"`` (a
+    record_version this build does not read, or a file it may not open: leave it)."""
+    path = record_path(folder, rid)
+    if not path.exists():
+        return "missing"
+    try:
+        return record_status(read_record(path, run_id=rid))
+    except RecordError as exc:
+        return "damaged" if exc.kind == "damaged" else "unreadable"
+
+
+def move_aside(folder: str | os.PathLike, rid: str) -> Path | None:
+    """Move a damaged ``runs/<rid>.json`` to ``<folder>/damaged/<rid>.<time>.json`` (kept, never
+    deleted) so the run can be trained again; returns the new path (``None`` if it was gone)."""
+    import time
+
+    src = record_path(folder, rid)
+    dest_dir = Path(folder) / DAMAGED_DIR
+    dest_dir.mkdir(parents=True, exist_ok=True)
+    dest = dest_dir / f"{rid}.{time.strftime('%Y%m%dT%H%M%S')}.{os.getpid()}.json"
+    try:
+        os.replace(src, dest)
+    except FileNotFoundError:
+        return None
+    return dest
 
 
 def write_record(folder: str | os.PathLike, record: dict[str, Any]) -> Path:
     """Store one finished run's record under its run id, atomically; returns the file path."""
     rid = record.get("run_id") or record_run_id(record)
     record["run_id"] = rid
-    return write_json_atomic(record_path(folder, rid), record)
+    path = record_path(folder, rid)
+    upgrade(record, where=str(path))  # never write a record a reader would refuse
+    return write_json_atomic(path, record)
 
 
-def read_record(path: str | os.PathLike) -> dict[str, Any]:
-    """One record file, upgraded to the current schema; ``ValueError`` naming the file."""
-    return upgrade(read_json(path), where=str(path))
+def read_record(path: str | os.PathLike, run_id: str | None = None) -> dict[str, Any]:
+    """One record file, validated and upgraded to the current schema; :class:`RecordError`
+    naming the file. ``run_id``: the id the file must hold (its name in a ``runs/`` folder):
+    a record whose contents hash to another id is damaged."""
+    path = Path(path)
+    try:
+        raw = json.loads(path.read_bytes().decode("utf-8"))
+    except json.JSONDecodeError as exc:
+        raise RecordError(str(path), f"damaged record: not valid JSON ({exc})") from None
+    except UnicodeDecodeError as exc:
+        raise RecordError(str(path), f"damaged record: not valid JSON (not UTF-8 text at byte "
+                                     f"{exc.start})") from None
+    except OSError as exc:
+        raise RecordError(str(path), f"cannot read: {exc.strerror or exc}",
+                          kind="unreadable") from None
+    rec = upgrade(raw, where=str(path))
+    if run_id is not None:
+        stored = rec.get("run_id", run_id)
+        if stored != run_id:
+            raise RecordError(str(path), f"damaged record: it says run {stored}, not {run_id}")
+        if all(k in rec for k in ("spec", "train_config", "seed")):  # what the id hashes
+            try:
+                implied = record_run_id(rec)
+            except (KeyError, TypeError, ValueError) as exc:
+                raise RecordError(str(path), f"damaged record: no run id ({exc})") from None
+            if implied != run_id:
+                raise RecordError(str(path), f"damaged record: its contents are run {implied}, "
+                                             f"not {run_id}")
+    return rec
 
 
-def _record_files(folder: Path) -> list[Path]:
-    base = folder / RUNS_DIR if (folder / RUNS_DIR).is_dir() else folder
-    return [p for p in sorted(base.glob("*.json")) if not p.name.startswith(".tmp-")]
+def _record_files(folder: Path) -> tuple[list[Path], bool]:
+    """The JSON files of a folder's records and whether they are a ``runs/`` folder (where every
+    file must be a record named by its run id)."""
+    runs = folder / RUNS_DIR
+    base = runs if runs.is_dir() else folder
+    files = [p for p in sorted(base.glob("*.json")) if not p.name.startswith(".tmp-")]
+    return files, base == runs or folder.name == RUNS_DIR
 
 
 # ---- bundles: every record of a study in one compact file ------------------------------------
@@ -232,43 +459,69 @@ def read_bundle(path: str | os.PathLike) -> tuple[dict[str, Any], list[dict[str,
         raise ValueError(f"{str(path)!r} line 1 is not valid JSON: {exc}") from None
     if not isinstance(head, dict) or head.get("format") != BUNDLE_FORMAT:
         raise ValueError(f"{str(path)!r} is not a hybridcv records bundle (no header line)")
+    if head.get("n_records", len(lines) - 1) != len(lines) - 1:
+        raise ValueError(f"{str(path)!r}: the header says {head['n_records']} records, the file "
+                         f"holds {len(lines) - 1} (truncated?)")
     records = []
     for i, line in enumerate(lines[1:], start=2):
         where = f"{path}:{i}"
         try:
             rec = json.loads(line)
         except json.JSONDecodeError as exc:
-            raise ValueError(f"{where} is not valid JSON: {exc}") from None
+            raise RecordError(where, f"damaged record: not valid JSON ({exc})") from None
         records.append(upgrade(rec, where=where))
-    if head.get("n_records", len(records)) != len(records):
-        raise ValueError(f"{str(path)!r}: the header says {head['n_records']} records, the file "
-                         f"holds {len(records)} (truncated?)")
     return head, records
 
 
 def iter_records(folder: str | os.PathLike) -> Iterator[dict[str, Any]]:
     """Every record of a study or run folder (``<folder>/runs/*.json``, else ``<folder>/*.json``),
-    sorted by file name, upgraded; JSON files that are not records (a manifest) are skipped. A
-    records bundle (``*.jsonl.gz``, :func:`write_bundle`) gives its records."""
+    sorted by file name, validated and upgraded; :class:`RecordError` naming the first file that
+    is damaged or of a newer version. In a folder of loose JSON files (no ``runs/``), files
+    that are not records (a manifest) are skipped. A records bundle (``*.jsonl.gz``,
+    :func:`write_bundle`) gives its records."""
     if is_bundle(folder):
         yield from read_bundle(folder)[1]
         return
-    for p in _record_files(Path(folder)):
-        rec = read_json(p)
-        if isinstance(rec, dict) and "metrics" in rec and "spec" in rec:
-            yield upgrade(rec, where=str(p))
+    files, is_runs = _record_files(Path(folder))
+    for p in files:
+        if not is_runs:
+            try:
+                raw = read_json(p)
+            except ValueError:
+                raw = None
+            if isinstance(raw, dict) and "metrics" not in raw and "spec" not in raw:
+                continue  # a manifest, a summary: not a record
+        try:
+            rec = read_record(p, run_id=p.stem if is_runs else None)
+        except RecordError as exc:
+            raise RecordError(exc.where, exc.reason + heal_hint(folder, exc), exc.kind) from None
+        yield rec
 
 
 def load_records(folder: str | os.PathLike) -> list[dict[str, Any]]:
     """All records of a folder or a bundle; ``FileNotFoundError``/``ValueError`` naming it if
-    there are none."""
+    there are none, :class:`RecordError` naming a damaged file (the message says how to heal
+    it)."""
     base = Path(folder)
     if not base.exists():
         raise FileNotFoundError(f"no such folder: {str(base)!r}")
+    if not base.is_dir() and not is_bundle(base):
+        raise NotADirectoryError(f"{str(base)!r} is not a folder or a records bundle "
+                                 f"(*{BUNDLE_SUFFIX})")
     records = list(iter_records(base))
     if not records:
         raise ValueError(f"{str(base)!r} holds no trained run records ({RUNS_DIR}/*.json)")
     return records
+
+
+def heal_hint(folder: str | os.PathLike, exc: RecordError) -> str:
+    """How to heal a damaged record of ``folder`` (empty for a newer version)."""
+    if exc.kind != "damaged" or is_bundle(folder):
+        return ""
+    if (Path(folder) / "study.json").is_file():
+        return (f"; 'hybridcv sweep run {folder}' moves it aside and trains the run again (or "
+                "remove the file)")
+    return "; remove or replace the file"
 
 
 def records_or_file(source: str | os.PathLike) -> list[dict[str, Any]]:
@@ -276,6 +529,75 @@ def records_or_file(source: str | os.PathLike) -> list[dict[str, Any]]:
     file."""
     path = Path(source)
     return [read_record(path)] if path.is_file() and not is_bundle(path) else load_records(path)
+
+
+# ---- choosing one run ------------------------------------------------------------------------
+def _run_name(r: Mapping[str, Any]) -> str:
+    s = r.get("spec", {})
+    size = (f"M{s.get('modes')} L{s.get('layers')} c{s.get('cutoff')}" if s.get("kind") == "hybrid"
+            else f"classical M{s.get('modes')} L{s.get('layers')}")
+    return f"{r.get('run_id')} ({size} seed {r.get('seed')})"
+
+
+def select_hybrid(records: list[dict], where: str, run_id: str | None = None,
+                  seed: int | None = None, modes: int | None = None, layers: int | None = None,
+                  cutoff: int | None = None) -> dict:
+    """The one hybrid record of ``records`` (from ``where``) that the selection picks
+    (``hybridcv export`` and ``wigner``: ``--run-id``, or ``--seed`` with ``--modes``/``--layers``
+    /``--cutoff``); ``ValueError`` listing the matching runs (or, when none matches, the hybrid
+    runs there) otherwise."""
+    want = {"modes": modes, "layers": layers, "cutoff": cutoff}
+    hybrids = [r for r in records if r.get("spec", {}).get("kind") == "hybrid"]
+    hits = [r for r in hybrids
+            if (run_id is None or r.get("run_id") == run_id)
+            and (seed is None or r.get("seed") == seed)
+            and all(v is None or r["spec"].get(k) == v for k, v in want.items())]
+    if len(hits) == 1:
+        return hits[0]
+    pool = hits or hybrids
+    listing = ", ".join(_run_name(r) for r in pool[:8]) + (
+        f" ... ({len(pool)} in all)" if len(pool) > 8 else "")
+    if not hybrids:
+        others = ", ".join(_run_name(r) for r in records[:4])
+        raise ValueError(f"no hybrid run in {where!r} (only hybrid networks have a quantum "
+                         f"part){'; runs there: ' + others if others else ''}")
+    if not hits:
+        raise ValueError(f"no hybrid run in {where!r} matches the selection; hybrid runs "
+                         f"there: {listing}")
+    raise ValueError(f"{len(hits)} hybrid runs in {where!r} match; choose one with --run-id, "
+                     f"or --seed and --modes/--layers/--cutoff: {listing}")
+
+
+# ---- checkpoints -----------------------------------------------------------------------------
+def last_epoch(record: Mapping[str, Any]) -> int:
+    """The epoch of a record's final ``params`` (its metrics run from epoch 0 to this one)."""
+    return len(record["metrics"]["val_acc"]) - 1
+
+
+def record_epochs(record: Mapping[str, Any]) -> list[int]:
+    """The epochs whose parameters a record holds: 0, its checkpoints, the last."""
+    return sorted({0, last_epoch(record), *(int(e) for e in record.get("checkpoints", {}))})
+
+
+def record_at_epoch(record: Mapping[str, Any], epoch: int | None) -> dict[str, Any]:
+    """The record with ``params`` replaced by those after ``epoch`` (0 = the untrained
+    ``initial_params``; a checkpoint; the last = unchanged), and ``"epoch"`` set, so every
+    consumer of ``params`` (noise, export, wigner, predictions) takes the network as it was then.
+    ``None``: the record as it is. ``ValueError`` naming the epochs the record holds otherwise."""
+    rec = dict(record)
+    if epoch is None:
+        return rec
+    held = record_epochs(record)
+    if epoch not in held:
+        raise ValueError(f"record {record.get('run_id', '?')} holds the parameters of epochs "
+                         f"{held}, not {epoch} (train with --checkpoint-epochs "
+                         f"{epoch} to keep them)")
+    if epoch == 0:
+        rec["params"] = record["initial_params"]
+    elif epoch != last_epoch(record):
+        rec["params"] = record["checkpoints"][str(epoch)]
+    rec["epoch"] = int(epoch)
+    return rec
 
 
 # ---- record -> network -----------------------------------------------------------------------
@@ -301,6 +623,12 @@ def record_network(record: Mapping[str, Any], which: str = "params") -> Network:
         raise ValueError(f"which must be 'params' or 'initial_params', got {which!r}")
     if which not in record:
         raise ValueError(f"record {record.get('run_id', '?')} has no {which!r}")
+    if which == "params" and is_diverged(record):
+        raise ValueError(f"run {record.get('run_id', '?')} (seed {record.get('seed')}) diverged "
+                         f"at epoch {record.get('diverged_epoch')} (status 'diverged'): it has "
+                         "no trained network")
+    if not _tree_finite(record[which]):
+        raise ValueError(f"record {record.get('run_id', '?')}: {which!r} are not finite")
     spec = spec_from_dict(record["spec"])
     a_max = record.get("a_max")
     if a_max is None:

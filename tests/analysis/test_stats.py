@@ -109,6 +109,79 @@ def test_markdown(table):
     md = stats_markdown(size_stats(table))
     lines = md.strip().splitlines()
     assert len(lines) == 2 + 4
-    assert lines[2] == "| hybrid | 120 | M2L1 | 4 | 50.0 % | 25.0 % | 25.0 % | 0.850 ± 0.071 |"
-    assert lines[3].endswith("| 0.810 |")  # one well-trained net: no sd
-    assert lines[4] == "| classical | 69 | M1L1 | 1 | 0.0 % | 100.0 % | 0.0 % |  |"
+    assert lines[0].startswith("| network | parameters | sizes (M, L) | runs | well trained")
+    assert lines[2].startswith("| hybrid | 120 | M2L1 | 4 | 50.0 % | 25.0 % | 25.0 % | "
+                               "0.850 ± 0.071 | [0.800, 0.900] |")
+    assert lines[3].endswith("| 0.810 |  |")  # one well-trained net: no sd, no interval
+    assert lines[4] == "| classical | 69 | M1L1 | 1 | 0.0 % | 100.0 % | 0.0 % |  |  |"
+    assert "nan" not in md and "None" not in md
+
+
+def test_matched_carries_welch_and_fisher(table):
+    from scipy import stats as sps
+
+    r = compare_matched(table).iloc[0]
+    # well trained: hybrid 0.90, 0.80 (2 of 4); classical 0.73, 0.75 (2 of 5)
+    want = sps.ttest_ind([0.90, 0.80], [0.73, 0.75], equal_var=False)
+    assert r["welch_t"] == pytest.approx(want.statistic)
+    assert r["welch_p"] == pytest.approx(want.pvalue)
+    assert r["fisher_p"] == pytest.approx(sps.fisher_exact([[2, 2], [2, 3]]).pvalue)
+    assert r["fisher_odds_ratio"] == pytest.approx(2 * 3 / (2 * 2))
+    assert (r["hybrid_runs"], r["classical_runs"]) == (4, 5)
+
+
+def test_matched_per_cutoff(table):
+    m = compare_matched(table, per_cutoff=True)
+    assert [(int(r.cutoff), r.hybrid_runs, r.classical_runs) for r in m.itertuples()] == [
+        (5, 1, 5), (8, 1, 5), (11, 2, 5)]
+    c5 = m[m["cutoff"] == 5].iloc[0]
+    assert c5["hybrid_mean"] == pytest.approx(0.90) and math.isnan(c5["welch_p"])
+    assert c5["classical_mean"] == pytest.approx(0.74)
+
+
+def test_kind_tests_pooled_over_sizes(table):
+    from hybridcv.analysis.stats import kind_tests
+
+    t = kind_tests(table)
+    # hybrid: 0.90, 0.80, 0.81 of 5 well trained; classical: 0.73, 0.75 of 6
+    assert (t["hybrid_well"], t["hybrid_runs"], t["classical_well"], t["classical_runs"]) == (
+        3, 5, 2, 6)
+    from scipy import stats as sps
+
+    assert t["fisher_p"] == pytest.approx(sps.fisher_exact([[3, 2], [2, 4]]).pvalue)
+    assert t["welch_p"] == pytest.approx(
+        sps.ttest_ind([0.90, 0.80, 0.81], [0.73, 0.75], equal_var=False).pvalue)
+
+
+def test_size_stats_has_bootstrap_interval_on_the_well_trained_mean(table):
+    st = size_stats(table).set_index(["kind", "n_params"])
+    r = st.loc[("hybrid", 120)]
+    assert r["ci_low_well"] < r["mean_well"] < r["ci_high_well"]
+    assert 0.80 - 1e-9 <= r["ci_low_well"] and r["ci_high_well"] <= 0.90 + 1e-9
+    assert math.isnan(st.loc[("hybrid", 184), "ci_low_well"])  # one well-trained net
+
+
+def test_match_table_by_hand():
+    """The 120-parameter hybrid (well-trained 0.80, 0.82; one poor run) against two classical
+    sizes: 124 (0.75, 0.77: below) and 235 (0.84, 0.86, 0.5: above, by +0.04)."""
+    from hybridcv.analysis.stats import match_table
+
+    rows = ([{"kind": "hybrid", "n_params": 120, "modes": 2, "layers": 1, "cutoff": c,
+              "max_val_acc": a} for a, c in ((0.80, 11), (0.82, 11), (0.60, 5))]
+            + [{"kind": "classical", "n_params": 124, "modes": 2, "layers": 1, "cutoff": None,
+                "max_val_acc": a} for a in (0.75, 0.77)]
+            + [{"kind": "classical", "n_params": 235, "modes": 3, "layers": 2, "cutoff": None,
+                "max_val_acc": a} for a in (0.84, 0.86, 0.5)])
+    m = match_table(rows)
+    assert list(m["classical_params"]) == [124, 235]
+    assert list(m["reaches"]) == [False, True]
+    assert m["classical_minus_hybrid"].tolist() == pytest.approx([-0.05, 0.04])
+    assert m["hybrid_share"].iloc[0] == pytest.approx(2 / 3)
+    # equal sds (0.01414) and sizes: t = 0.04 / sqrt(2 * 0.0002 / 2) = 2.828, df = 2
+    from scipy.stats import t as student_t
+
+    assert m["welch_t"].iloc[1] == pytest.approx(2.8284, rel=1e-4)
+    assert m["welch_p"].iloc[1] == pytest.approx(2 * student_t.sf(2.8284271, 2), rel=1e-5)
+    at11 = match_table(rows, cutoff=11)
+    assert at11["hybrid_share"].iloc[0] == 1.0
+    assert match_table(rows, hybrid_params=999).empty

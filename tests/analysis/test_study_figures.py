@@ -86,6 +86,12 @@ def test_write_report(table, tmp_path):
     assert "src=\"http" not in html and "<link" not in html  # self-contained
     md = (tmp_path / "stats.md").read_text()
     assert md.count("\n") == 2 + 10
+    tables = (tmp_path / "tables.md").read_text()  # every table of the page, in Markdown
+    assert tables.startswith("# fake study\n")
+    for caption in ("All sizes, per kind", "Hybrid against classical, every size pooled",
+                    "Per parameter count, pooled over cutoffs"):
+        assert f"**{caption}**\n\n| " in tables
+    assert tables.count("\n| hybrid | 120 |") >= 1
     stats = pd.read_csv(tmp_path / "stats.csv")
     assert len(stats) == 10 and set(stats["kind"]) == {"hybrid", "classical"}
     assert stats.loc[(stats["kind"] == "hybrid") & (stats["n_params"] == 120), "runs"].item() == 12
@@ -115,10 +121,163 @@ def test_report_cli_on_a_study_folder(tmp_path, monkeypatch, capsys):
     monkeypatch.setattr(run_mod, "train_records", fake)
     assert run_study(load_study("smoke"), tmp_path, progress=False).ok
     assert main(["report", str(tmp_path)]) == 0
-    assert "6 runs -> " in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "6 runs -> " in printed
+    assert printed.startswith("| network | parameters | sizes (M, L) | runs |")  # the table
     html = (tmp_path / "report" / "report.html").read_text()
     assert "hybridcv study &#x27;smoke&#x27;" in html and "6 of 6 runs done" in html
     stats = pd.read_csv(tmp_path / "report" / "stats.csv")
     assert list(stats["n_params"]) == [120, 69, 124]
     assert list(stats["share_well_trained"]) == [0.5, 0.5, 0.5]  # seeds 0, 1: 0.7, 0.8
     assert main(["report", str(tmp_path / "nothing")]) == 2
+
+
+# ---- issue 14 point 9 / issue 15 item 3: readable figures, one colour per kind ---------------
+def _paper_sizes_table() -> pd.DataFrame:
+    """Every size of the paper's study (hybrid M = 2-4, classical M = 1-5, L = 1-5), 3 runs each."""
+    rows = []
+    for kind, modes in (("hybrid", (2, 3, 4)), ("classical", (1, 2, 3, 4, 5))):
+        for m in modes:
+            for layer in range(1, 6):
+                for seed in range(3):
+                    acc = 0.6 + 0.1 * seed
+                    rows.append({"kind": kind, "modes": m, "layers": layer,
+                                 "n_params": count_parameters(kind, m, layer),
+                                 "cutoff": 5 if kind == "hybrid" else None, "seed": seed,
+                                 "max_val_acc": acc, "final_val_acc": acc,
+                                 "run_id": f"{kind}{m}{layer}-{seed}"})
+    return pd.DataFrame(rows)
+
+
+def test_fig3c_no_two_violins_overlap_at_the_paper_sizes(tmp_path):
+    table = _paper_sizes_table()
+    res = fig3c(table, tmp_path)
+    pos, w = res["positions"], res["width"]
+    xs = sorted(pos.values())
+    assert len(xs) == table.groupby(["kind", "n_params"]).ngroups
+    assert min(b - a for a, b in zip(xs, xs[1:], strict=False)) >= w  # bodies never touch
+    # the pairs the issue names, each a hybrid and a classical size, are side by side, apart
+    for h, c in ((120, 124), (181, 184), (192, 193), (313, 316)):
+        kinds = {k for k, n in pos if n in (h, c)}
+        assert kinds == {"hybrid", "classical"}, (h, c)
+        ph = [x for (k, n), x in pos.items() if n in (h, c) and k == "hybrid"]
+        pc = [x for (k, n), x in pos.items() if n in (h, c) and k == "classical"]
+        assert abs(ph[0] - pc[0]) >= w
+
+
+def test_fig3b_zero_bars_name_their_kind(tmp_path):
+    table = _paper_sizes_table()
+    table.loc[(table["kind"] == "hybrid") & (table["n_params"] == 120), "max_val_acc"] = 0.9
+    res = fig3b(table, tmp_path)
+    assert ("hybrid", 120) in res["zeros"]
+    svg = res["paths"][1].read_text()
+    assert "no net of that size at or below 0.72" in svg  # the legend explains the 0
+
+
+def test_fig3a_marks_networks_a_and_b(table, tmp_path):
+    res = fig3a(table, tmp_path)
+    a, b = res["markers"]["A"], res["markers"]["B"]
+    # network A: the exemplary (upper-median) run among the 120-parameter hybrids at cutoff 11
+    h11 = table[(table["kind"] == "hybrid") & (table["n_params"] == 120) & (table["cutoff"] == 11)]
+    order = h11.sort_values(["max_val_acc", "seed"])
+    assert a["cutoff"] == 11 and a["seed"] == int(order.iloc[len(order) // 2]["seed"])
+    assert b["cutoff"] is None and b["acc"] > 0
+    svg = res["paths"][1].read_text()
+    assert "network A (seed" in svg and "network B (seed" in svg
+
+
+def test_fig1d_has_the_layer_inset(tmp_path):
+    res = fig1d(tmp_path)
+    # M = 2: input 5*2*9 = 90, CV 18 per layer, output 4*3 = 12
+    assert res["inset"] == {"input": [90] * 5, "cv": [18, 36, 54, 72, 90], "output": [12] * 5}
+    assert "CV layers" in res["paths"][1].read_text()
+
+
+def test_one_colour_per_kind_in_every_figure(table, tmp_path):
+    """The hybrid's colour is the same in Fig. 3, Fig. 2e, Fig. 4 and the cutoff study."""
+    from hybridcv.analysis import noise_figures, study_figures, training_figures
+    from hybridcv.analysis.style import KIND_COLORS
+
+    assert study_figures.COLORS is KIND_COLORS
+    assert training_figures.KIND_COLORS is KIND_COLORS
+    # Fig. 4a from fake curves: the curve colours are the kind colours
+    from hybridcv.noise.curves import RobustnessCurve
+
+    bits = np.array([1.0, 2.0, 3.0, 4.0])
+    acc = np.array([[0.3, 0.35], [0.5, 0.55], [0.8, 0.8], [0.85, 0.85]])
+    curves = [RobustnessCurve(bits, acc, acc, 0.86, 0.86, "all", k, meta={"n_params": n})
+              for k, n in (("hybrid", 120), ("classical", 124))]
+    paths = noise_figures.plot_fig4a(curves, tmp_path)
+    svg = next(p for p in paths if p.suffix == ".svg").read_text().lower()
+    for color in KIND_COLORS.values():
+        assert f"stroke: {color}" in svg
+    assert "#1f77b4" not in svg  # matplotlib's default blue, the old Fig. 4 hybrid
+
+
+def _legend_styles(monkeypatch) -> list:
+    """Patch Figure.savefig to keep, per saved figure, the legend's (label, line style) pairs."""
+    from matplotlib.figure import Figure
+
+    seen: list = []
+    real = Figure.savefig
+
+    def spy(self, *a, **k):
+        leg = self.axes[0].get_legend()
+        seen.append([(t.get_text(), getattr(h, "get_linestyle", lambda: None)())
+                     for t, h in zip(leg.get_texts(), leg.legend_handles, strict=True)])
+        return real(self, *a, **k)
+
+    monkeypatch.setattr(Figure, "savefig", spy)
+    return seen
+
+
+def test_fig4_legend_explains_the_near_ideal_verticals(tmp_path, monkeypatch):
+    from hybridcv.analysis.noise_figures import plot_fig4a, plot_fig4b
+    from hybridcv.noise.curves import RobustnessCurve
+
+    seen = _legend_styles(monkeypatch)
+
+    bits = np.array([1.0, 2.0, 3.0, 4.0])
+    acc = np.array([[0.3, 0.35], [0.5, 0.55], [0.8, 0.8], [0.85, 0.85]])
+    curves = [RobustnessCurve(bits, acc, acc, 0.86, 0.86, "all", "hybrid"),
+              RobustnessCurve(bits, acc, acc, 0.86, 0.86, "all", "classical")]
+    plot_fig4a(curves, tmp_path)
+    entries = seen[-1]
+    # one legend entry per dash-dot vertical, saying where it stands
+    verticals = [t for t, ls in entries if ls == "-."]
+    assert len(verticals) == 2 and all(": near ideal at 2." in t for t in verticals)
+    assert any("near-ideal threshold" in t and ls == ":" for t, ls in entries)
+    assert any("state of the art" in t for t, _ in entries)
+    per_gate = [RobustnessCurve(bits, acc, acc, 0.86, 0.86, g, "hybrid")
+                for g in ("displacement", "squeezing", "kerr", "interferometer")]
+    plot_fig4b(per_gate, tmp_path)
+    assert len([t for t, ls in seen[-1] if ls == "-."]) == 4
+
+
+def test_fig2a_inset_zooms_into_one_predicted_class(tmp_path):
+    from hybridcv.analysis.training_figures import activation_panels, inset_class
+
+    rng = np.random.default_rng(0)
+    probs = 0.5 * rng.dirichlet(np.ones(4), 200) + 0.125  # every activation <= 0.625
+    probs[7] = [0.05, 0.05, 0.85, 0.05]  # the peak: predicted class 3 (1-based)
+    y = rng.integers(0, 4, 200)
+    assert inset_class(probs) == 2
+    paths = activation_panels([("untrained A", probs, y), ("untrained B", probs, y)],
+                              tmp_path / "act")
+    svg = paths[1].read_text()
+    n3 = int((probs.argmax(1) == 2).sum())
+    assert f"predicted class 3: {n3} samples, peak 0.85" in svg
+    assert svg.count("samples, peak") == 1  # only Fig. 2a (the first panel) has it
+
+
+def test_gate_group_colours_are_never_a_kind_colour():
+    from matplotlib.colors import to_rgb
+
+    from hybridcv.analysis.style import GROUP_COLORS, KIND_COLORS
+
+    for group, c in GROUP_COLORS.items():
+        if group == "all":
+            continue
+        for kc in KIND_COLORS.values():
+            dist = sum((a - b) ** 2 for a, b in zip(to_rgb(c), to_rgb(kc), strict=True)) ** 0.5
+            assert dist > 0.25, (group, c, kc)

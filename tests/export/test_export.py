@@ -27,7 +27,7 @@ from hybridcv.fock import simulate
 from hybridcv.fock.circuit import cv_layer_ops, hybrid_encoding_ops
 from hybridcv.models.hybrid import CV_NAMES, cv_shapes, encode, hybrid_forward
 from hybridcv.models.spec import HybridSpec
-from hybridcv.records import tree_from_lists, tree_to_lists, write_record
+from hybridcv.records import record_run_id, tree_from_lists, tree_to_lists, write_record
 
 A_MAX = 0.3
 
@@ -43,8 +43,10 @@ def _record(spec: HybridSpec, seed: int = 0) -> dict:
               "dense_out": {"kernel": rng.uniform(-1, 1, (m, 4)), "bias": rng.uniform(-1, 1, 4)}}
     dt = np.float64 if spec.dtype == "complex128" else np.float32
     params = jax.tree_util.tree_map(lambda a: np.asarray(a, dt), params)
-    return {"spec": spec.to_dict(), "a_max": A_MAX, "params": tree_to_lists(params),
-            "seed": seed, "run_id": f"feedc0de{seed:08d}", "metrics": {"val_acc": [0.25]}}
+    rec = {"spec": spec.to_dict(), "a_max": A_MAX, "params": tree_to_lists(params),
+           "seed": seed, "train_config": {"epochs": 1}, "options": {},
+           "metrics": {"val_acc": [0.25]}}
+    return {**rec, "run_id": record_run_id(rec)}  # a record's file is named by its run id
 
 
 @pytest.mark.parametrize("layers,modes", [(1, 1), (1, 2), (5, 3), (2, 4)])
@@ -143,7 +145,7 @@ def test_cli_export_and_import(tmp_path, capsys):
     out = tmp_path / "bb"
     assert main(["export", str(study), "--format", "blackbird", "--seed", "1", "--sample", "2",
                  "--out", str(out)]) == 0
-    assert "exported run feedc0de00000001 (seed 1)" in capsys.readouterr().out
+    assert f"exported run {_record(spec, 1)['run_id']} (seed 1)" in capsys.readouterr().out
     assert main(["import", str(out), "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["sample"] == {"index": 2, "split": "val", "probs_match": True,
@@ -151,7 +153,7 @@ def test_cli_export_and_import(tmp_path, capsys):
     assert summary["format"] == "blackbird" and 0.0 <= summary["val_acc"] <= 1.0
     # bad input: exit code 2 and a message naming the problem
     assert main(["export", str(study), "--format", "pennylane", "--out", str(tmp_path / "x")]) == 2
-    assert "2 records" in capsys.readouterr().err
+    assert "2 hybrid runs" in capsys.readouterr().err
     assert main(["export", str(study), "--format", "pennylane", "--seed", "0", "--sample", "300",
                  "--out", str(tmp_path / "y")]) == 2
     assert "samples 0..299" in capsys.readouterr().err

@@ -32,7 +32,9 @@ seeds = 3
 
 
 # ---- the shipped studies -----------------------------------------------------------------------
-PACKAGED = ("compare", "cutoff-study", "paper", "paper-subset", "question-316", "smoke")
+PACKAGED = ("compare", "cutoff-study", "paper", "paper-subset", "question-316",
+            "sensitivity-amax", "sensitivity-constant-init", "sensitivity-l1",
+            "sensitivity-linear-input", "smoke")
 
 
 def test_packaged_studies_are_the_one_copy():
@@ -206,7 +208,7 @@ def test_validation_errors_name_the_key(tmp_path, text, message):
 
 def test_missing_file_lists_packaged_studies():
     listed = (r"not found \(packaged studies: compare, cutoff-study, paper, paper-subset, "
-              r"question-316, smoke\)")
+              r"question-316, sensitivity-amax, .*, smoke\)")
     with pytest.raises(FileNotFoundError, match=listed):
         load_study("no-such-study")
 

@@ -102,7 +102,8 @@ def write_csv(rows: Sequence[dict], path: str | Path) -> Path:
 def cutoff_figure(rows: Sequence[dict], path_stem: str | Path) -> list[Path]:
     """Four panels against the cutoff: maximum validation accuracy (runs and mean ± sd),
     minimum trace, a_max, and trained maximum squeezing in dB (PNG and SVG)."""
-    from hybridcv.analysis.training_figures import KIND_COLORS, _plt, save
+    from hybridcv.analysis.style import KIND_COLORS
+    from hybridcv.analysis.training_figures import _plt, save
 
     plt = _plt()
     summary = summarize(rows)

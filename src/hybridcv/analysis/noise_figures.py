@@ -20,33 +20,39 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from hybridcv.analysis.style import GROUP_COLORS, kind_color, save_figure
+
 #: The state-of-the-art photonic weight precision quoted by the paper [Zhang 2022].
 SOTA_BITS = 9.0
 FORMATS = ("png", "svg")
+#: line styles of the marks every Fig. 4 panel explains in its legend
+THRESHOLD_STYLE = ":"
+NEAR_IDEAL_STYLE = "-."
 FIG4A_STEM = "fig4a_enob"
 FIG4B_STEM = "fig4b_enob_per_gate"
 
-_KIND_STYLE = {"hybrid": ("tab:blue", "A (hybrid)"), "classical": ("tab:orange", "B (classical)")}
-_GROUP_STYLE = {
-    "displacement": ("tab:green", "displacement D"),
-    "squeezing": ("tab:purple", "squeezing S"),
-    "kerr": ("tab:red", "Kerr \u03a6"),
-    "interferometer": ("tab:brown", "interferometers U"),
-    "all": ("tab:blue", "all weights"),
-    "dense": ("tab:gray", "dense layers"),
+_KIND_NAMES = {"hybrid": "A (hybrid)", "classical": "B (classical)"}
+_GROUP_NAMES = {
+    "displacement": "displacement D",
+    "squeezing": "squeezing S",
+    "kerr": "Kerr \u03a6",
+    "interferometer": "interferometers U",
+    "all": "all weights",
+    "dense": "dense layers",
 }
 
 
 def _label(curve: Any, by: str) -> tuple[str, str]:
     if by == "kind":
-        color, name = _KIND_STYLE.get(curve.kind, ("tab:gray", curve.kind or "network"))
+        color, name = kind_color(curve.kind), _KIND_NAMES.get(curve.kind,
+                                                               curve.kind or "network")
         n = curve.meta.get("n_params") if isinstance(curve.meta, dict) else None
         if n:
             name = f"{name}, {n} params"
         if curve.group != "all":
             name = f"{name}, {curve.group}"
         return color, name
-    return _GROUP_STYLE.get(curve.group, ("tab:gray", curve.group))
+    return GROUP_COLORS.get(curve.group, "#808080"), _GROUP_NAMES.get(curve.group, curve.group)
 
 
 def _fmt_bits(b: float) -> str:
@@ -67,26 +73,35 @@ def plot_enob_curves(curves: Sequence[Any], out_stem: str | Path, *, title: str,
     fig = Figure(figsize=(6.4, 4.6), dpi=150)
     FigureCanvasAgg(fig)
     ax = fig.add_subplot()
+    from matplotlib.lines import Line2D
+
     thresholds = {round(c.near_ideal(split).threshold, 9) for c in curves}
     shared = len(thresholds) == 1  # one network (Fig. 4b): a single threshold line
     if shared:
-        ax.axhline(thresholds.pop(), color="0.4", ls=":", lw=1)
+        ax.axhline(thresholds.pop(), color="0.4", ls=THRESHOLD_STYLE, lw=1)
     for c in curves:
         color, name = _label(c, label_by)
         mean, sd = c.mean(split), c.sd(split)
         ni = c.near_ideal(split)
-        ax.plot(c.bits, mean, "-o", color=color, ms=3, lw=1.5,
-                label=f"{name}: near ideal at {_fmt_bits(ni.bits)}")
+        ax.plot(c.bits, mean, "-o", color=color, ms=3, lw=1.5, label=name)
         ax.fill_between(c.bits, mean - sd, mean + sd, color=color, alpha=0.2, lw=0)
         if show_train:
             ax.plot(c.bits, c.mean("train"), "--", color=color, lw=1, alpha=0.8)
         if not shared:
-            ax.axhline(ni.threshold, color=color, ls=":", lw=1)
+            ax.axhline(ni.threshold, color=color, ls=THRESHOLD_STYLE, lw=1)
         if not math.isnan(ni.bits):
-            ax.axvline(ni.bits, color=color, ls="-.", lw=1)
+            ax.axvline(ni.bits, color=color, ls=NEAR_IDEAL_STYLE, lw=1,
+                       label=f"{name}: near ideal at {_fmt_bits(ni.bits)}")
+        else:
+            ax.plot([], [], ls="", label=f"{name}: near ideal {_fmt_bits(ni.bits)}")
     if sota_bits is not None:
         ax.axvline(sota_bits, color="k", ls="--", lw=1.2,
                    label=f"state of the art ({sota_bits:g} bits)")
+    ax.plot([], [], color="0.4", ls=THRESHOLD_STYLE, lw=1,
+            label="0.9 \u00d7 noise-free accuracy (near-ideal threshold)")
+    ax.fill_between([], [], [], color="0.5", alpha=0.2, lw=0, label="mean \u00b1 SD over draws")
+    if show_train:
+        ax.add_line(Line2D([], [], color="0.4", ls="--", lw=1, label="training accuracy"))
     ax.set_xlabel("effective number of bits (ENOB)")
     what = "validation" if split == "val" else "training"
     ax.set_ylabel(f"{what} accuracy")
@@ -98,19 +113,12 @@ def plot_enob_curves(curves: Sequence[Any], out_stem: str | Path, *, title: str,
     ax.set_ylim(0.0, 1.0)
     ax.grid(alpha=0.3)
     draws = curves[0].draws if hasattr(curves[0], "draws") else None
-    note = f"mean \u00b1 SD over {draws} draws; dotted: 0.9 \u00d7 noise-free accuracy"
-    if show_train:
-        note += "; dashed: training accuracy"
+    note = f"mean \u00b1 SD over {draws} draws"
     ax.set_title(f"{title}\n{note}", fontsize=9)
-    ax.legend(loc="lower right", fontsize=7)
+    n_entries = len(ax.get_legend_handles_labels()[1])
+    ax.legend(loc="lower right", fontsize=6.5, framealpha=0.9, ncol=2 if n_entries > 8 else 1)
     fig.tight_layout()
-    out_stem = Path(out_stem)
-    out_stem.parent.mkdir(parents=True, exist_ok=True)
-    written = []
-    for fmt in formats:
-        path = out_stem.with_name(f"{out_stem.name}.{fmt}")
-        fig.savefig(path, format=fmt)
-        written.append(path)
+    written = save_figure(fig, out_stem, formats)
     return written
 
 

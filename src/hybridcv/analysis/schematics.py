@@ -14,7 +14,8 @@ from typing import Any
 
 import numpy as np
 
-from hybridcv.analysis.training_figures import CLASS_COLORS, _plt, save
+from hybridcv.analysis.style import CLASS_COLORS, KIND_COLORS
+from hybridcv.analysis.training_figures import _plt, save
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 
 #: the paper's Fig. 1c shows "Feature 1 and Feature 6"; read as 1-based feature numbers
@@ -86,7 +87,7 @@ def fig1b(spec: ClassicalSpec, path_stem: str | Path, max_drawn: int = 12) -> di
             for yb in pos[j + 1]:
                 ax.plot([j, j + 1], [ya, yb], color="0.75", lw=0.4, zorder=0)
     for j, w in enumerate(widths):
-        color = "#e08214" if 0 < j < len(widths) - 1 else "0.85"
+        color = KIND_COLORS["classical"] if 0 < j < len(widths) - 1 else "0.85"
         ax.scatter(np.full(len(pos[j]), j), pos[j], s=120, color=color, ec="0.2", zorder=2)
         if w > max_drawn:
             ax.text(j, 0, "⋮", ha="center", va="center", fontsize=14, zorder=3)

@@ -11,8 +11,7 @@ from typing import Any
 
 import numpy as np
 
-CLASS_COLORS = ("#1f77b4", "#ff7f0e", "#2ca02c", "#d62728")
-KIND_COLORS = {"hybrid": "#6a3d9a", "classical": "#e08214"}
+from hybridcv.analysis.style import CLASS_COLORS, KIND_COLORS, save_figure
 
 
 def _plt():
@@ -25,14 +24,9 @@ def _plt():
 
 
 def save(fig, path_stem: str | Path) -> list[Path]:
-    """Write ``<stem>.png`` and ``<stem>.svg``; returns both paths."""
-    stem = Path(path_stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
-    out = []
-    for ext in ("png", "svg"):
-        p = stem.with_suffix(f".{ext}")
-        fig.savefig(p, dpi=150, bbox_inches="tight")
-        out.append(p)
+    """Write ``<stem>.png`` (150 dpi) and ``<stem>.svg``, cropped; close the figure; returns
+    both paths."""
+    out = save_figure(fig, path_stem, dpi=150, tight=True)
     _plt().close(fig)
     return out
 
@@ -70,16 +64,43 @@ def accuracy_curves(groups: Sequence[tuple[str, Sequence[dict[str, Any]], dict[s
     return save(fig, path_stem)
 
 
+def inset_class(probs: np.ndarray) -> int:
+    """The predicted class (0-based) of the sample with the largest maximum activation: the
+    class the paper's Fig. 2a inset zooms into (its class 3)."""
+    return int(probs.argmax(1)[probs.max(1).argmax()])
+
+
+def _activation_inset(ax, probs: np.ndarray, y: np.ndarray, cls: int) -> dict[str, Any]:
+    """Inset of Fig. 2a: the maximum activations of the samples predicted as ``cls``, sorted,
+    coloured by their true class, with the peak named."""
+    sel = probs.argmax(1) == cls
+    act = probs.max(1)[sel]
+    order = np.argsort(act)
+    ins = ax.inset_axes((0.56, 0.5, 0.41, 0.36))
+    ins.scatter(np.arange(act.size), act[order], c=np.array(CLASS_COLORS)[y[sel][order]], s=4,
+                lw=0)
+    peak = float(act.max()) if act.size else float("nan")
+    ins.set_title(f"predicted class {cls + 1}: {act.size} samples, peak {peak:.2f}", fontsize=6,
+                  pad=2)
+    ins.set_xlabel("sample (sorted)", fontsize=6, labelpad=1)
+    ins.set_ylabel("max activation", fontsize=6, labelpad=1)
+    ins.tick_params(labelsize=5)
+    return {"class": cls + 1, "samples": int(act.size), "peak": peak}
+
+
 def activation_panels(panels: Sequence[tuple[str, np.ndarray, np.ndarray]],
-                      path_stem: str | Path, ncols: int = 2) -> list[Path]:
+                      path_stem: str | Path, ncols: int = 2, insets: Sequence[int] = (0,),
+                      inset_classes: dict[int, int] | None = None) -> list[Path]:
     """Fig. 2a-d: for each panel (title, probs (N, 4), true labels (N,)) the maximum output
     activation of every validation sample, placed at its predicted class (jittered) and coloured
-    by its true class."""
+    by its true class. The panels numbered in ``insets`` (default the first: Fig. 2a, the
+    untrained network A) get the paper's inset, the samples predicted as one class
+    (``inset_classes[i]``, 0-based; default :func:`inset_class`)."""
     plt = _plt()
     nrows = -(-len(panels) // ncols)
     fig, axes = plt.subplots(nrows, ncols, figsize=(4.2 * ncols, 3.3 * nrows), squeeze=False)
     rng = np.random.default_rng(0)
-    for ax, (title, probs, y) in zip(axes.flat, panels, strict=False):
+    for i, (ax, (title, probs, y)) in enumerate(zip(axes.flat, panels, strict=False)):
         pred = probs.argmax(1)
         jitter = rng.uniform(-0.3, 0.3, len(pred))
         colors = np.array(CLASS_COLORS)[y]
@@ -91,6 +112,9 @@ def activation_panels(panels: Sequence[tuple[str, np.ndarray, np.ndarray]],
         ax.set_xlabel("predicted class")
         ax.set_ylabel("max output activation")
         ax.set_ylim(0, 1.02)
+        if i in insets:
+            cls = (inset_classes or {}).get(i, inset_class(probs))
+            _activation_inset(ax, probs, np.asarray(y), cls)
     for ax in list(axes.flat)[len(panels):]:
         ax.axis("off")
     handles = [plt.Line2D([], [], ls="", marker="o", color=c, label=f"true class {k + 1}")

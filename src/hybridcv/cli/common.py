@@ -42,33 +42,91 @@ def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 1
                    help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
                         "hardware-compatible shift rules; much slower in simulation; hybrid "
                         "networks only: beside them a classical one trains by backprop)")
+    p.add_argument("--checkpoint-epochs", default="", metavar="LIST",
+                   help="also keep the parameters after these epochs in each record, e.g. "
+                        "'1,195' ('last' = --epochs; 0 and the last are always kept); "
+                        "noise, export and wigner take them with --epoch")
+
+
+def add_run_selection_args(p: argparse.ArgumentParser) -> None:
+    """``--run-id --seed --modes --layers --cutoff --initial --epoch``: one hybrid run of a
+    source and the parameters to take from it (``export``, ``wigner``; :func:`selected_hybrid`)."""
+    p.add_argument("--run-id", default=None, help="the run with this id (16 hex digits)")
+    p.add_argument("--seed", type=int, default=None, help="the run with this seed")
+    p.add_argument("--modes", type=int, help="pick among the runs with M qumodes")
+    p.add_argument("--layers", type=int, help="pick among the runs with L CV layers")
+    p.add_argument("--cutoff", type=int, help="pick among the runs with this Fock cutoff")
+    p.add_argument("--initial", action="store_true",
+                   help="the untrained (initial) parameters instead of the final ones")
+    add_epoch_arg(p)
+
+
+def selected_hybrid(args: argparse.Namespace) -> dict:
+    """The hybrid record of ``args.source`` that :func:`add_run_selection_args`' flags pick,
+    its ``params`` those of ``--epoch`` (:func:`hybridcv.records.record_at_epoch`)."""
+    from hybridcv.records import record_at_epoch, records_or_file, select_hybrid
+
+    if args.initial and args.epoch is not None:
+        raise ValueError("--initial and --epoch: give one (--initial is --epoch 0)")
+    record = select_hybrid(records_or_file(args.source), str(args.source), run_id=args.run_id,
+                           seed=args.seed, modes=args.modes, layers=args.layers,
+                           cutoff=args.cutoff)
+    return record_at_epoch(record, args.epoch)
+
+
+def add_epoch_arg(p: argparse.ArgumentParser) -> None:
+    """``--epoch N``: use a record's parameters after epoch N (a checkpoint)."""
+    p.add_argument("--epoch", type=int, default=None, metavar="N",
+                   help="the network's parameters after epoch N (0 = untrained; other than 0 "
+                        "and the last, the run needs --checkpoint-epochs N; default: the last)")
+
+
+def check_epoch_kept(epoch: int | None, config: Any) -> None:
+    """A training command's ``--epoch`` must be one its records will hold (0, the last, or one
+    of ``--checkpoint-epochs``): checked before anything trains."""
+    if epoch is not None and epoch not in {0, config.epochs, *config.checkpoint_epochs}:
+        raise ValueError(f"--epoch {epoch}: the records will hold epochs "
+                         f"{sorted({0, config.epochs, *config.checkpoint_epochs})}; add "
+                         f"--checkpoint-epochs {epoch}")
 
 
 def spec_from_args(args: argparse.Namespace, kind: str | None = None):
-    from hybridcv.models.spec import make_spec
+    from hybridcv.models.spec import check_sane, make_spec
 
     kind = kind or args.kind
     if kind == "hybrid":
-        return make_spec("hybrid", modes=args.modes, layers=args.layers, cutoff=args.cutoff,
+        spec = make_spec("hybrid", modes=args.modes, layers=args.layers, cutoff=args.cutoff,
                          a_max=args.a_max, encoding_order=args.encoding_order,
                          amplitude_init=args.amplitude_init, dtype=args.dtype)
-    if kind == "classical":
-        return make_spec("classical", modes=args.modes, layers=args.layers,
+    elif kind == "classical":
+        spec = make_spec("classical", modes=args.modes, layers=args.layers,
                          input_activation=args.classical_input)
-    raise ValueError(f"unknown kind {kind!r}; allowed: hybrid, classical")
+    else:
+        raise ValueError(f"unknown kind {kind!r}; allowed: hybrid, classical")
+    check_sane(spec)  # a network that cannot be meant is refused before anything starts
+    return spec
 
 
 def train_settings(args: argparse.Namespace) -> dict[str, Any]:
     """The ``TrainConfig`` settings of :func:`add_train_args` (a study's ``[train]`` table)."""
-    return {"epochs": args.epochs, "batch_size": args.batch_size,
-            "learning_rate": float(args.lr), "l1": float(args.l1),
-            "gradient": getattr(args, "gradient", "autodiff")}
+    settings = {"epochs": args.epochs, "batch_size": args.batch_size,
+                "learning_rate": float(args.lr), "l1": float(args.l1),
+                "gradient": getattr(args, "gradient", "autodiff")}
+    if getattr(args, "checkpoint_epochs", ""):
+        from hybridcv.fock.validate import check_positive_int
+        from hybridcv.train.loop import parse_epochs
+
+        check_positive_int("epochs", args.epochs)
+        settings["checkpoint_epochs"] = list(parse_epochs(args.checkpoint_epochs, args.epochs))
+    return settings
 
 
 def config_from_args(args: argparse.Namespace):
     from hybridcv.train.loop import TrainConfig
 
-    return TrainConfig(**train_settings(args))
+    config = TrainConfig(**train_settings(args))
+    config.check_sane()
+    return config
 
 
 def seeds_from_args(args: argparse.Namespace) -> list[int]:
@@ -195,22 +253,64 @@ def run_study_args(study: Any, args: argparse.Namespace, progress: bool | None,
     shard = parse_shard(args.shard) if args.shard else None
     compile_cache = default_compile_cache() if args.compile_cache else None
 
-    def on_plan(tasks: list, n_missing: int) -> None:
-        print(f"hybridcv: study {study.name!r} -> {study.output}: {n_missing} runs to train "
-              f"in {len(tasks)} tasks ({executor} executor)", file=sys.stderr)
+    def on_plan(plan: Any) -> None:
+        print(f"hybridcv: study {study.name!r} -> {study.output}: {plan.n_missing} runs to "
+              f"train in {len(plan.todo)} tasks ({executor} executor)", file=sys.stderr)
+        for line in plan.notes():
+            print(f"hybridcv: {line}", file=sys.stderr)
 
     result = run_study(study, study.output, executor=executor, workers=args.workers,
                        scheduler=args.scheduler, scheduler_file=args.scheduler_file,
                        slurm=slurm, shard=shard, progress=progress,
                        compile_cache=compile_cache, force=force, on_plan=on_plan)
-    print(f"hybridcv: {result.trained} runs trained, {result.already_done} already done, "
-          f"{len(result.failed)} tasks failed, {result.wall_time_s:.1f} s", file=sys.stderr)
+    print(f"hybridcv: {format_result(result)}", file=sys.stderr)
     for tid, msg in result.failed:
         print(f"  failed: {tid}: {msg}", file=sys.stderr)
+    for path in result.moved_aside:
+        print(f"  damaged record moved aside (kept): {path}", file=sys.stderr)
     if result.failed:
         print(f"hybridcv: see 'hybridcv sweep status {study.output}'; run again to retry",
               file=sys.stderr)
     return result
+
+
+def format_result(result: Any) -> str:
+    """One line: what a study run did (trained, diverged, already done, left to another writer,
+    failed)."""
+    parts = [f"{result.trained} runs trained"
+             + (f" ({result.diverged} diverged)" if result.diverged else ""),
+             f"{result.already_done} already done"]
+    if result.left:
+        holders = "; ".join(sorted({h for _, h, _ in result.left}))
+        parts.append(f"{sum(n for *_, n in result.left)} runs in {len(result.left)} tasks left "
+                     f"to another writer ({holders})")
+    parts.append(f"{len(result.failed)} tasks failed")
+    return ", ".join(parts) + f", {result.wall_time_s:.1f} s"
+
+
+def diverged_outcome(records: list[dict], what: str = "runs") -> tuple[list[dict], int | None]:
+    """``(records that trained, exit code or None)``: with every record diverged a message on
+    stderr and :data:`~hybridcv.cli.main.EXIT_DIVERGED`; with some, a warning naming them."""
+    from hybridcv.records import is_diverged
+
+    ok = [r for r in records if not is_diverged(r)]
+    bad = [r for r in records if is_diverged(r)]
+    if bad:
+        seeds = ", ".join(f"seed {r['seed']} (epoch {r.get('diverged_epoch')})" for r in bad[:8])
+        more = " ..." if len(bad) > 8 else ""
+        if not ok:
+            print(f"hybridcv: error: every one of the {len(bad)} {what} diverged (a non-finite "
+                  f"loss or parameter: {seeds}{more}); the records say status 'diverged'. Lower "
+                  "--lr or --a-max", file=sys.stderr)
+            return ok, EXIT_DIVERGED
+        print(f"hybridcv: warning: {len(bad)} of {len(records)} {what} diverged ({seeds}{more});"
+              " they are recorded with status 'diverged' and left out of the summary",
+              file=sys.stderr)
+    return ok, None
+
+
+#: exit code of a command whose every training run diverged (:func:`diverged_outcome`)
+EXIT_DIVERGED = 3
 
 
 def study_records(study: Any) -> list[dict] | None:
@@ -225,4 +325,4 @@ def study_records(study: Any) -> list[dict] | None:
         print(f"hybridcv: {len(have)} of {len(runs)} runs are in {out}; the summary waits for "
               "the rest (run the other shards, or the command again)", file=sys.stderr)
         return None
-    return [read_record(record_path(out, r.run_id)) for r in runs]
+    return [read_record(record_path(out, r.run_id), run_id=r.run_id) for r in runs]

@@ -12,11 +12,17 @@ share failed (<= 0.30), beside the recomputed linear-SVM baseline.
 from __future__ import annotations
 
 import argparse
+import sys
 
 from hybridcv.cli.common import (
+    EXIT_DIVERGED,
     add_beyond_args,
+    add_epoch_arg,
     add_executor_args,
     add_train_args,
+    check_epoch_kept,
+    config_from_args,
+    diverged_outcome,
     options_from_args,
     run_study_args,
     seeds_from_args,
@@ -36,6 +42,7 @@ examples:
   hybridcv compare --seeds 3 --epochs 50 --out /tmp/quick
   hybridcv compare --loss 0.8 --shots 100 --train-noise-bits 6 --out /tmp/lossy
   hybridcv compare --workers 2                # the two networks on a Dask LocalCluster
+  hybridcv compare --checkpoint-epochs 195 --epoch 195   # Fig. 2c/d at the paper's epoch 195
 
 --loss, --detector-efficiency and --shots act on network A only (B has no photons);
 --train-noise-bits trains both networks noise-aware; --gradient parameter_shift trains A's
@@ -54,6 +61,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_beyond_args(p)
     p.add_argument("--out", default="hybridcv-compare", help="output folder")
     p.add_argument("--no-figures", action="store_true")
+    add_epoch_arg(p)
     p.add_argument("--quiet", action="store_true")
     add_executor_args(p)
     p.set_defaults(func=run)
@@ -62,12 +70,14 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from hybridcv.analysis.compare import format_table, network_summary
     from hybridcv.data import svm_baseline
-    from hybridcv.io import ensure_writable_dir, write_json_atomic
+    from hybridcv.io import json_safe, write_json_atomic
+    from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.study_file import configure
 
     seeds = seeds_from_args(args)
+    check_epoch_kept(args.epoch, config_from_args(args))
     options = options_from_args(args)
-    out = ensure_writable_dir(args.out)
+    out = check_output_dir(args.out)  # created by the run, after every check of its plan
     study = configure("compare", packaged_only=True, output=out, seeds=seeds,
                       train=train_settings(args),
                       hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max},
@@ -78,6 +88,13 @@ def run(args: argparse.Namespace) -> int:
     records = study_records(study)
     if records is None:
         return 0
+    records, code = diverged_outcome(records)
+    if code is not None:
+        return code
+    if {r["spec"]["kind"] for r in records} != {"hybrid", "classical"}:
+        print("hybridcv: error: every run of one of the two networks diverged; no comparison",
+              file=sys.stderr)
+        return EXIT_DIVERGED
     rec_a = [r for r in records if r["spec"]["kind"] == "hybrid"]
     rec_b = [r for r in records if r["spec"]["kind"] == "classical"]
     rows = {f"A: hybrid M=2 L=1 D={args.cutoff}": network_summary(rec_a),
@@ -88,12 +105,13 @@ def run(args: argparse.Namespace) -> int:
     print(f"network A: a_max = {rec_a[0]['a_max']:.4f}, minimum trace seen "
           f"{min(r['min_trace'] for r in rec_a):.4f}")
     (out / "compare.md").write_text(table + "\n")
-    write_json_atomic(out / "compare.json", {"networks": rows, "svm": svm,
-                                             "epochs": args.epochs, "seeds": seeds})
+    write_json_atomic(out / "compare.json", json_safe({"networks": rows, "svm": svm,
+                                                       "epochs": args.epochs, "seeds": seeds}))
     if not args.no_figures:
         from hybridcv.cli.train_cmd import write_run_figures
 
-        paths = write_run_figures([("A hybrid", rec_a), ("B classical", rec_b)], out)
+        paths = write_run_figures([("A hybrid", rec_a), ("B classical", rec_b)], out,
+                                  args.epoch)
         print(f"figures: {', '.join(str(p) for p in paths if p.suffix == '.png')}")
     print(f"records: {out / 'runs'}")
     return 0

@@ -14,6 +14,7 @@ from hybridcv.cli.common import (
     add_beyond_args,
     add_executor_args,
     add_train_args,
+    diverged_outcome,
     options_from_args,
     run_study_args,
     seeds_from_args,
@@ -91,13 +92,13 @@ def run(args: argparse.Namespace) -> int:
         summarize,
         write_csv,
     )
-    from hybridcv.io import ensure_writable_dir
+    from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.study_file import configure
 
     cutoffs = parse_cutoffs(args.cutoffs)
     seeds = seeds_from_args(args)
     options = options_from_args(args)
-    out = ensure_writable_dir(args.out)
+    out = check_output_dir(args.out)  # created by the run, after every check of its plan
     study = configure("cutoff-study", packaged_only=True, output=out, seeds=seeds,
                       train=train_settings(args),
                       hybrid={"cutoffs": cutoffs}, beyond=options.to_record())
@@ -107,6 +108,9 @@ def run(args: argparse.Namespace) -> int:
     records = study_records(study)
     if records is None:
         return 0
+    records, code = diverged_outcome(records)
+    if code is not None:
+        return code
     rows = study_rows(records)
     summary = summarize(rows)
     write_csv(rows, out / "cutoff_study.csv")

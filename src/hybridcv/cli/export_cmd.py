@@ -6,6 +6,8 @@ from __future__ import annotations
 import argparse
 import json
 
+from hybridcv.cli.common import add_run_selection_args, selected_hybrid
+
 EXPORT_HELP = """\
 Write the quantum part of one trained hybrid run as a Strawberry Fields Blackbird program
 (circuit.xbb: the encoding as free parameters {enc<m>_<key>}; with --sample also
@@ -14,11 +16,14 @@ CVNeuralNetLayers weight arrays (cv_layers.npz, PennyLane's names and shapes; wi
 also encoding_sample<i>.npz), plus the classical layers (classical.npz), manifest.json (spec,
 a_max, encoding order and scale, run id) and README.txt (how to run it there).
 
-SOURCE is a run record (.json), a folder of records (runs/*.json) or a study folder; pick one
-run with --seed or --run-id when it holds several.
+SOURCE is a run record (.json), a folder of records (runs/*.json), a study folder or a records
+bundle (.jsonl.gz); pick one run with --run-id, or --seed with --modes/--layers/--cutoff, when
+it holds several.
 
 examples:
   hybridcv export runs/A --seed 0 --format blackbird --sample 0 --out export/A0
+  hybridcv export data/studies/paper.jsonl.gz --modes 2 --layers 1 --cutoff 11 --seed 0 \
+      --format blackbird --out export/A0
   hybridcv export runs/A/runs/3f2a9c0d1e2b4a5c.json --format pennylane --out export/A0-pl
   hybridcv import export/A0                   # reload it and score the validation set
 """
@@ -43,15 +48,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("source", metavar="SOURCE", help="record .json, run folder or study folder")
     p.add_argument("--format", required=True, choices=["blackbird", "pennylane"])
     p.add_argument("--out", required=True, help="output folder (created)")
-    sel = p.add_mutually_exclusive_group()
-    sel.add_argument("--seed", type=int, default=None, help="pick the run with this seed")
-    sel.add_argument("--run-id", default=None, help="pick the run with this id")
+    add_run_selection_args(p)
     p.add_argument("--sample", type=int, default=None,
                    help="also write the circuit with the encoding of this input sample")
     p.add_argument("--split", default="val", choices=["val", "train"],
                    help="split that --sample indexes (default val: 300 samples)")
-    p.add_argument("--initial", action="store_true",
-                   help="export the untrained (initial) parameters instead of the final ones")
     p.add_argument("--measure", action="store_true",
                    help="Blackbird: write MeasureHomodyne(phi=0.0) statements, not comments")
     p.set_defaults(func=run_export)
@@ -65,10 +66,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from hybridcv.export import export_record, select_record
+    from hybridcv.export import export_record
     from hybridcv.fock.conventions import x64_for
 
-    record = select_record(args.source, seed=args.seed, run_id=args.run_id)
+    record = selected_hybrid(args)
     with x64_for(record["spec"].get("dtype", "complex64")):
         files = export_record(record, args.format, args.out, sample=args.sample,
                               split=args.split, measure=args.measure,
@@ -113,7 +114,9 @@ def _import(args: argparse.Namespace) -> int:
                              "probs_match": bool(np.array_equal(p, stored)),
                              "max_abs_diff": float(np.max(np.abs(p - stored)))}
     if args.json:
-        print(json.dumps(summary, indent=2))
+        from hybridcv.io import json_safe
+
+        print(json.dumps(json_safe(summary), indent=2, allow_nan=False))
     else:
         print(f"{summary['format']} export of run {summary['run_id']}: "
               f"{net.spec.modes} mode(s), {net.spec.layers} layer(s), cutoff {net.spec.cutoff}; "

@@ -10,9 +10,11 @@ from pathlib import Path
 HELP = """\
 Draw Fig. 1a (the hybrid network of M qumodes and L CV layers as a circuit: input layer,
 encoding, CV layers, homodyne detection, output layer), Fig. 1b (the parameter-matched classical
-network) and Fig. 1c (two features of the validation set, a panel per class, the region each
-class spans shaded). Defaults: the paper's networks A and B (M = 2, L = 1, cutoff 11) and its
-features 1 and 6, read as 1-based numbers (feature k is column k - 1).
+network), Fig. 1c (two features of the validation set, a panel per class, the region each
+class spans shaded) and Fig. 1d (parameters against modes for L = 1, 3, 5, with the inset: the
+two-mode hybrid's input, CV and output layers against L). Defaults: the paper's networks A
+and B (M = 2, L = 1, cutoff 11) and its features 1 and 6, read as 1-based numbers (feature k
+is column k - 1).
 
 examples:
   hybridcv figures                                  # Fig. 1a-c of networks A and B -> ./figures
@@ -22,7 +24,8 @@ examples:
 
 
 def register(subparsers: argparse._SubParsersAction) -> None:
-    p = subparsers.add_parser("figures", help="draw Fig. 1a-c (circuit, classical net, data)",
+    p = subparsers.add_parser("figures", help="draw Fig. 1a-d (circuit, classical net, data, "
+                              "sizes)",
                               description=HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--modes", type=int, default=2, help="qumodes M (default 2)")
@@ -52,19 +55,24 @@ def run(args: argparse.Namespace) -> int:
     classical = ClassicalSpec(args.modes, args.layers, input_activation=args.classical_input)
 
     from hybridcv.analysis.schematics import fig1a, fig1b, fig1c
+    from hybridcv.analysis.study_figures import fig1d
     from hybridcv.data import load_dataset
 
     out = Path(args.output)
     data = load_dataset()
     a, b = fig1a(hybrid, out / "fig1a"), fig1b(classical, out / "fig1b")
     c = fig1c(data.x_val, data.y_val, out / "fig1c", features)
-    files = a["paths"] + b["paths"] + c["paths"]
+    d = fig1d(out, inset_modes=args.modes)
+    files = a["paths"] + b["paths"] + c["paths"] + d["paths"]
     summary = {"hybrid": hybrid.to_dict() | {"n_params": hybrid.n_params},
                "classical": classical.to_dict() | {"n_params": classical.n_params,
                                                    "widths": list(classical.widths)},
                "circuit_blocks": a["blocks"], "neurons_drawn": b["neurons"],
                "features": list(features), "class_region_areas": c["hull_areas"],
+               "fig1d_inset": d["inset"],
                "files": [str(f) for f in files]}
-    (out / "figures.json").write_text(json.dumps(summary, indent=1))
-    print(f"Fig. 1a-c -> {out} ({len(files)} files)")
+    from hybridcv.io import json_safe
+
+    (out / "figures.json").write_text(json.dumps(json_safe(summary), indent=1, allow_nan=False))
+    print(f"Fig. 1a-d -> {out} ({len(files)} files)")
     return 0

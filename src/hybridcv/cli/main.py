@@ -7,7 +7,10 @@ imported inside ``run``), so building the parser for ``--help`` stays fast.
 Exit codes: 0 success; 1 some training task failed (commands that train say which); 2 bad input
 (argparse usage errors, and ``ValueError``/``TypeError``/``OSError``/``json.JSONDecodeError`` or
 a missing optional dependency raised by a command, reported as one line
-``hybridcv: error: <message>`` on stderr, without a traceback); 130 interrupted.
+``hybridcv: error: <message>`` on stderr, without a traceback: a value out of range, a size that
+cannot fit in memory, a damaged record, a result that overflowed); 3 every training run of the
+command diverged (a non-finite loss or parameter; the records say status ``diverged``; when only
+some did, a warning names them and the exit code is 0); 130 interrupted.
 
 Messages of the library's ``hybridcv`` logger at level INFO and above (for example a new entry
 in the a_max cache) are shown on stderr as ``hybridcv: <message>``.
@@ -25,6 +28,7 @@ import sys
 from collections.abc import Sequence
 
 from hybridcv import __version__
+from hybridcv.cli.common import EXIT_DIVERGED  # noqa: F401 - 3: every run diverged
 from hybridcv.errors import MissingDependencyError
 
 PROG = "hybridcv"
@@ -32,7 +36,7 @@ PROG = "hybridcv"
 #: Command modules under ``hybridcv.cli``, in the order ``--help`` lists them.
 COMMANDS: list[str] = ["compare_cmd", "train_cmd", "amax_cmd", "simulate_cmd", "sweep_cmd",
                        "report_cmd", "noise_cmd", "export_cmd", "cutoff_cmd", "wigner_cmd",
-                       "figures_cmd"]
+                       "figures_cmd", "sensitivity_cmd"]
 
 #: Errors that mean "bad input": one line on stderr and exit code 2. ``FileNotFoundError`` is an
 #: ``OSError`` and ``json.JSONDecodeError`` a ``ValueError``; they are listed for the reader.
@@ -42,6 +46,7 @@ EXPECTED_ERRORS: tuple[type[BaseException], ...] = (
 )
 
 EXIT_OK = 0
+EXIT_FAILED = 1
 EXIT_USAGE = 2
 EXIT_INTERRUPTED = 130
 
@@ -58,8 +63,10 @@ examples:
   hybridcv simulate example                      # the circuit shipped with hybridcv
   hybridcv simulate circuit.json --modes 2 --cutoff 10 --dtype complex128
 
-exit status: 0 success, 1 a training task failed, 2 bad input (the message names the bad value),
-130 interrupted."""
+exit status: 0 success, 1 a training task failed, 2 bad input (the message names the bad value:
+a value out of range, a size that does not fit in memory, a damaged record file, a result that
+overflowed), 3 every training run diverged (non-finite loss or parameters), 130 interrupted.
+$HYBRIDCV_MEMORY_LIMIT (8G, 512M, off) replaces the available memory the size guard plans for."""
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -174,6 +181,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         _select_kernel(args)
         return int(args.func(args))
+    except BrokenPipeError:  # the reader of stdout went away (``| head``): not our error
+        try:
+            sys.stdout = open(os.devnull, "w")  # noqa: SIM115 - no flush error at exit
+        except OSError:
+            pass
+        return EXIT_OK
     except EXPECTED_ERRORS as exc:
         print(f"{PROG}: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE

@@ -16,6 +16,8 @@ import sys
 from pathlib import Path
 from typing import Any
 
+from hybridcv.cli.common import add_epoch_arg
+
 NAME = "noise"
 #: kept in step with :data:`hybridcv.noise.select.SELECTIONS` / ``RANK_KEYS`` (the parser is
 #: built without importing JAX)
@@ -24,6 +26,9 @@ RANK_KEYS = ("final_train_acc", "final_val_acc", "max_val_acc")
 CURVES_CSV = "noise_curves.csv"
 DRAWS_CSV = "noise_draws.csv"
 SUMMARY_JSON = "noise_summary.json"
+DISTRIBUTION_CSV = "enob_distribution.csv"
+DISTRIBUTION_JSON = "enob_distribution.json"
+DISTRIBUTION_FIG = "fig4c_enob_distribution"
 
 DESCRIPTION = """\
 Noise robustness in effective number of bits (ENOB, paper Eq. 2): every weight of a trained
@@ -48,16 +53,28 @@ groups:
   Gate groups apply to hybrids only (a classical network is skipped for them). --per-gate adds
   the four gate groups for the hybrid (Fig. 4b).
 
-outputs (in --out, default RUN_OR_STUDY_DIR/noise):
+ENOB as a distribution (--distribution):
+  Instead of one network per kind, every well-trained network of the size (max validation
+  accuracy > 0.72) under --noise-seeds independent noise seeds (0, 1, ...; each a full curve of
+  --draws draws per ENOB), noise on every weight and, with --per-gate, on each gate group of
+  each hybrid: one near-ideal ENOB per network and noise seed, summarised per kind and group
+  (mean, sd, median, range; curves that never reach the threshold are counted, not averaged)
+  and drawn as violins (fig4c_enob_distribution). Cost: networks x seeds x groups curves.
+
+outputs (in --out, default RUN_OR_STUDY_DIR/noise; for a bundle NAME.jsonl.gz ./NAME-noise):
   {CURVES_CSV}    kind, group, bits, mean and SD of validation and training accuracy, ...
   {DRAWS_CSV}     the same per noise draw
   {SUMMARY_JSON}  near-ideal bits per curve (val and train) with their spread, the paper's values
   fig4a_enob.png/.svg, fig4b_enob_per_gate.png/.svg
+  with --distribution instead: {DISTRIBUTION_CSV} (a row per network, group and noise seed),
+  {DISTRIBUTION_JSON} (settings and the summary), {DISTRIBUTION_FIG}.png/.svg
 
 examples:
   hybridcv noise studies/net_a                      # Fig. 4a, median runs, 20 ENOB x 10 draws
   hybridcv noise studies/net_a --per-gate           # also Fig. 4b (best hybrid, per gate group)
   hybridcv noise studies/all --modes 2 --layers 1 --group squeezing --draws 20
+  hybridcv noise data/studies/paper.jsonl.gz --modes 2 --layers 1 --cutoff 5 --distribution \
+      --per-gate --noise-seeds 3 --out /tmp/enob   # every well-trained network A, 3 seeds
 
 exit status: 0 success, 2 bad input (bits <= 0, unknown group, no trained record)."""
 
@@ -96,6 +113,7 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--modes", type=int, metavar="M", help="only runs with this many modes")
     p.add_argument("--layers", type=int, metavar="L", help="only runs with this many layers")
     p.add_argument("--cutoff", type=int, metavar="D", help="only hybrid runs with this cutoff")
+    add_epoch_arg(p)
     p.add_argument("--independent-draws", action="store_true",
                    help="fresh noise at every ENOB (default: each draw keeps its direction and "
                    "only its scale changes with ENOB; same statistics per ENOB)")
@@ -103,7 +121,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="evaluate N ENOB values at a time to bound memory (default: as many "
                    "as keep a batch's Fock states under 2^27 amplitudes; all for network A)")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default: 0)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: RUN_OR_STUDY_DIR/noise)")
+    p.add_argument("--distribution", action="store_true",
+                   help="near-ideal ENOB over every well-trained network of the size and "
+                   "--noise-seeds noise seeds (violins per kind and gate group), instead of "
+                   "one network per kind")
+    p.add_argument("--noise-seeds", type=int, default=3, metavar="N",
+                   help="with --distribution: noise seeds 0..N-1 per network (default: 3)")
+    p.add_argument("--out", metavar="DIR", help="output folder (default: RUN_OR_STUDY_DIR/noise; "
+                   "./NAME-noise for a bundle NAME.jsonl.gz)")
     p.add_argument("--no-figures", action="store_true", help="write the tables only")
     p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
     p.set_defaults(func=run)
@@ -111,6 +136,18 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
 
 
 # ---- the command ---------------------------------------------------------------------------
+def default_output(source: str | Path) -> Path:
+    """Where the results go without --out: ``DIR/noise`` for a study or run folder,
+    ``./NAME-noise`` for a records bundle ``NAME.jsonl.gz`` (a file holds no folder);
+    ``hybridcv report`` looks there too."""
+    from hybridcv.records import BUNDLE_SUFFIX, is_bundle
+
+    src = Path(source)
+    if is_bundle(src):
+        return Path(src.name.removesuffix(BUNDLE_SUFFIX) + "-noise")
+    return src / "noise"
+
+
 def _write_csv(path: Path, rows: list[dict]) -> None:
     cols: list[str] = []
     for r in rows:
@@ -133,16 +170,19 @@ def run(args: argparse.Namespace) -> int:
     check_bits(args.other_bits, "--other-bits")
     if args.bits_chunk is not None and args.bits_chunk < 1:
         raise ValueError(f"--bits-chunk must be >= 1, got {args.bits_chunk}")
+    if args.distribution:
+        return _run_distribution(args, bits)
 
     from hybridcv.io import ensure_writable_dir
     from hybridcv.noise.select import plan_curves, select_record, trained_records
-    from hybridcv.records import load_records
+    from hybridcv.records import load_records, record_at_epoch
 
-    by_kind = trained_records(load_records(args.folder), args.modes, args.layers, args.cutoff)
+    records = [record_at_epoch(r, args.epoch) for r in load_records(args.folder)]
+    by_kind = trained_records(records, args.modes, args.layers, args.cutoff)
     jobs, notes = plan_curves(by_kind, args.group, args.per_gate, args.select)
     if not jobs:
         raise ValueError(f"nothing to compute: {'; '.join(notes)}")
-    out_dir = ensure_writable_dir(args.out or Path(args.folder) / "noise")
+    out_dir = ensure_writable_dir(args.out or default_output(args.folder))
     for n in notes:
         print(f"hybridcv noise: {n}", file=sys.stderr)
 
@@ -197,7 +237,11 @@ def _write_outputs(args: argparse.Namespace, out_dir: Path, bits: Any,
                      "near_ideal_fraction": 0.9},
         "curves": entries,
     }
-    (out_dir / SUMMARY_JSON).write_text(json.dumps(summary, indent=2) + "\n")
+    from hybridcv.io import json_safe
+
+    # strict JSON: an undefined number (no near-ideal bits, one draw's sd) is null
+    (out_dir / SUMMARY_JSON).write_text(json.dumps(json_safe(summary), indent=2,
+                                                   allow_nan=False) + "\n")
     written = [out_dir / CURVES_CSV, out_dir / DRAWS_CSV, out_dir / SUMMARY_JSON]
     if not args.no_figures:
         from hybridcv.analysis.noise_figures import plot_fig4a, plot_fig4b
@@ -207,3 +251,79 @@ def _write_outputs(args: argparse.Namespace, out_dir: Path, bits: Any,
         if curves["4b"]:
             written += plot_fig4b(curves["4b"], out_dir)
     return written
+
+
+# ---- --distribution ------------------------------------------------------------------------
+def _run_distribution(args: argparse.Namespace, bits: Any) -> int:
+    """``hybridcv noise --distribution``: near-ideal ENOB of every well-trained network."""
+    if args.noise_seeds < 1:
+        raise ValueError(f"--noise-seeds must be >= 1, got {args.noise_seeds}")
+    if args.group != "all":
+        raise ValueError("--distribution computes noise on every weight (and each gate group "
+                         f"with --per-gate); drop --group {args.group}")
+    from hybridcv.io import ensure_writable_dir
+    from hybridcv.noise.distribution import distribution_jobs, well_trained
+    from hybridcv.noise.select import trained_records
+    from hybridcv.records import load_records, record_at_epoch
+
+    records = [record_at_epoch(r, args.epoch) for r in load_records(args.folder)]
+    by_kind = trained_records(records, args.modes, args.layers, args.cutoff)
+    good = {}
+    for kind, recs in by_kind.items():
+        w = well_trained(recs)
+        if w:
+            good[kind] = w
+        print(f"hybridcv noise: {kind}: {len(w)} of {len(recs)} networks well trained "
+              "(max validation accuracy > 0.72)", file=sys.stderr)
+    if not good:
+        raise ValueError("no well-trained network (max validation accuracy > 0.72) to evaluate")
+    jobs = distribution_jobs(good, per_gate=args.per_gate)
+    out_dir = ensure_writable_dir(args.out or default_output(args.folder))
+    seeds = list(range(args.noise_seeds))
+
+    from tqdm import tqdm
+
+    from hybridcv.noise.distribution import near_ideal_distribution
+    from hybridcv.train.run import paper_data
+
+    bar = tqdm(total=len(jobs) * len(seeds), desc="noise", unit="curve", file=sys.stderr,
+               disable=args.quiet)
+    rows = near_ideal_distribution(jobs, paper_data(), bits, args.draws, seeds, args.other_bits,
+                                   common_noise=not args.independent_draws,
+                                   bits_chunk=args.bits_chunk or "auto",
+                                   on_done=lambda _: bar.update())
+    bar.close()
+
+    from hybridcv.analysis.enob_distribution import summarize
+
+    summary = summarize(rows)
+    _write_csv(out_dir / DISTRIBUTION_CSV, rows)
+    settings = {"bits": [float(b) for b in bits], "draws": args.draws,
+                "noise_seeds": len(seeds), "other_bits": args.other_bits,
+                "common_noise": not args.independent_draws, "near_ideal_fraction": 0.9,
+                "well_trained_threshold": 0.72}
+    from hybridcv.io import write_json_atomic
+
+    write_json_atomic(out_dir / DISTRIBUTION_JSON,
+                      {"folder": str(args.folder), "settings": settings,
+                       "summary": [_json_safe(s) for s in summary]})
+    written = [out_dir / DISTRIBUTION_CSV, out_dir / DISTRIBUTION_JSON]
+    if not args.no_figures:
+        from hybridcv.analysis.enob_distribution import plot_distribution
+
+        written += plot_distribution(rows, out_dir / DISTRIBUTION_FIG)["paths"]
+    for s in summary:
+        stat = ("not reached" if s["reached"] == 0 else
+                f"{s['mean']:.2f}" + ("" if s["sd"] != s["sd"] else f" ± {s['sd']:.2f}")
+                + f" bits (median {s['median']:.2f}, {s['min']:.2f}-{s['max']:.2f})")
+        paper = f"  [paper {s['paper']}]" if s["paper"] is not None else ""
+        print(f"{s['kind']:9s} {s['group']:14s} {s['networks']} networks x {s['noise_seeds']} "
+              f"seeds, {s['reached']} of {s['curves']} reach it: {stat}{paper}")
+    for p in written:
+        print(f"wrote {p}")
+    return 0
+
+
+def _json_safe(row: dict) -> dict:
+    """NaN -> None (strict JSON)."""
+    return {k: (None if isinstance(v, float) and v != v else v) for k, v in row.items()}

@@ -161,7 +161,9 @@ def run(args: argparse.Namespace) -> int:
     if dtype not in DTYPES:
         raise ValueError(f"dtype {dtype!r} is not one of {list(DTYPES)}")
     out = simulate_to_dict(ops, n_modes, cutoff, dtype, ket=args.ket)
-    text = json.dumps(out, indent=2)
+    from hybridcv.io import dumps_json
+
+    text = dumps_json(out, indent=2, what="the simulate output")  # strict: never a bare NaN
     if args.output:
         Path(args.output).write_text(text + "\n", encoding="utf-8")
     else:

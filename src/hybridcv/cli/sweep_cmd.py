@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.cli.common import (
+    EXIT_DIVERGED,
     add_beyond_args,
     add_executor_args,
     beyond_settings,
@@ -33,7 +34,8 @@ stopped, with no run lost or duplicated."""
 
 EPILOG = """\
 study files (TOML; the packaged ones can be named: paper, paper-subset, question-316, smoke,
-compare, cutoff-study):
+compare, cutoff-study, and sensitivity-{constant-init,l1,amax,linear-input}, network A or B with
+one of the paper's ambiguities resolved the other way):
   name = "mystudy"               # default: the file name
   output = "studies/mystudy"     # relative to the working directory; --output overrides
   chunk_size = 10                # seeds per task: one task = one size x a chunk of seeds,
@@ -68,8 +70,17 @@ examples:
   hybridcv sweep status studies/paper
   hybridcv sweep collect studies/paper                 # results.parquet + results.csv
 
-exit status: 0 success, 1 some tasks failed (see 'sweep status'), 2 bad input,
-130 interrupted (finished runs are kept)."""
+several writers on one folder (two 'sweep run', or --shard i/N on a shared disk) share it: each
+task is claimed while it trains (claims/<task>.json: PID and host; a dead writer's claim is
+taken over), so every run trains once and each writer says what it left to the others. A
+damaged record (truncated, not a record, another run's) shows in 'sweep status' and is moved
+to damaged/ (kept) and trained again by the next 'sweep run'. --dry-run applies every check of
+the real run (manifest, memory, records) and writes nothing.
+
+exit status: 0 success, 1 some tasks failed (see 'sweep status'), 2 bad input (also: a size that
+cannot fit in memory, a folder holding another study), 3 every run trained diverged, 130
+interrupted (finished runs are kept). A run that diverged is a result (status 'diverged'), not
+a failure: with only some diverged, a warning and exit 0."""
 
 
 def register(subparsers: Any) -> argparse.ArgumentParser:
@@ -85,8 +96,9 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                        description="Run or resume a study (see 'hybridcv sweep --help').",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("study", metavar="STUDY",
-                   help="study TOML file, or the name of a packaged study (paper, paper-subset, "
-                        "question-316, smoke)")
+                   help="study TOML file, the name of a packaged study (paper, paper-subset, "
+                        "question-316, smoke, compare, cutoff-study, sensitivity-*), or a study "
+                        "folder (resumes the study of its study.json)")
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the file's 'output')")
     add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
@@ -155,11 +167,15 @@ def _study_dir(arg: str) -> Path:
 
 
 def run_run(args: argparse.Namespace) -> int:
-    from hybridcv.sweep.executors import parse_shard, shard_tasks
+    from hybridcv.sweep.executors import parse_shard, plan_study
     from hybridcv.sweep.study_file import load_study
-    from hybridcv.sweep.worker import missing
 
-    study = load_study(args.study)
+    if Path(args.study).is_dir():  # a study folder: resume the study its manifest holds
+        from hybridcv.sweep.executors import read_manifest
+
+        study = read_manifest(args.study)
+    else:
+        study = load_study(args.study)
     if args.output:
         study = study.with_output(args.output)
     options_from_args(args)  # checks the flags, naming them
@@ -174,20 +190,33 @@ def run_run(args: argparse.Namespace) -> int:
 
         print(slurm_job_script(slurm, Path(study.output).resolve() / "slurm-logs"))
         return 0
-    if args.dry_run:
+    if args.dry_run:  # every check of the real run (plan_study), nothing written
+        plan = plan_study(study, study.output, executor=executor, shard=shard,
+                          force=args.force)
         print(study.summary())
-        tasks = study.tasks() if shard is None else shard_tasks(study.tasks(), *shard)
-        out = Path(study.output)
-        n_missing = 0
-        print(f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(tasks)}")
-        for t in tasks:
-            m = len(missing(out, t)) if out.is_dir() else len(t.seeds)
-            n_missing += m
-            print(f"  {t.task_id:<30} {len(t.seeds):>3} runs, {m:>3} to train")
-        print(f"{n_missing} runs to train with the {executor} executor")
+        todo = {t.task_id: n for t, n in plan.todo}
+        print(f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(plan.tasks)}")
+        for t in plan.tasks:
+            held = f"  (held by {plan.held[t.task_id]})" if t.task_id in plan.held else ""
+            print(f"  {t.task_id:<30} {len(t.seeds):>3} runs, {todo.get(t.task_id, 0):>3} to "
+                  f"train{held}")
+        for line in plan.notes():
+            print(line)
+        print(f"{plan.n_missing} runs to train with the {executor} executor")
         return 0
     progress = False if args.no_progress else True if args.progress else None
-    return 0 if run_study_args(study, args, progress=progress, force=args.force).ok else 1
+    result = run_study_args(study, args, progress=progress, force=args.force)
+    if not result.ok:
+        return 1
+    if result.diverged:
+        if result.diverged == result.trained:
+            print(f"hybridcv: error: every one of the {result.trained} runs trained diverged "
+                  "(status 'diverged' in their records)", file=sys.stderr)
+            return EXIT_DIVERGED
+        print(f"hybridcv: warning: {result.diverged} of the {result.trained} runs trained "
+              "diverged (status 'diverged'; 'hybridcv report' counts them apart)",
+              file=sys.stderr)
+    return 0
 
 
 def run_status(args: argparse.Namespace) -> int:
@@ -199,6 +228,7 @@ def run_status(args: argparse.Namespace) -> int:
 
 
 def run_collect(args: argparse.Namespace) -> int:
+    from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.results import collect_table, write_records_bundle, write_table
 
     if args.format is None:
@@ -216,6 +246,7 @@ def run_collect(args: argparse.Namespace) -> int:
         raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv, records")
     base = _study_dir(args.dir)
     prefix = Path(args.output) if args.output else base / "results"
+    check_output_dir(prefix.parent)  # a file on the way is named, before any record is read
     paths: list[Path] = []
     tables = tuple(f for f in formats if f != "records")
     n = None

@@ -11,10 +11,13 @@ import argparse
 
 from hybridcv.cli.common import (
     add_beyond_args,
+    add_epoch_arg,
     add_executor_args,
     add_network_args,
     add_train_args,
+    check_epoch_kept,
     config_from_args,
+    diverged_outcome,
     options_from_args,
     run_study_args,
     seeds_from_args,
@@ -46,6 +49,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     add_beyond_args(p)
     p.add_argument("--out", required=True, help="output folder (created; must be writable)")
     p.add_argument("--no-figures", action="store_true", help="skip the figures")
+    add_epoch_arg(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     add_executor_args(p)
     p.set_defaults(func=run)
@@ -53,14 +57,15 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from hybridcv.fock.conventions import x64_for
-    from hybridcv.io import ensure_writable_dir
+    from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.study import single_network_study
 
     spec = spec_from_args(args)
     config = config_from_args(args)
+    check_epoch_kept(args.epoch, config)
     seeds = seeds_from_args(args)
     options = options_from_args(args).for_kind(spec.kind)
-    out = ensure_writable_dir(args.out)
+    out = check_output_dir(args.out)  # created by the run, after every check of its plan
     study = single_network_study(spec, config, seeds, out, options)
     with x64_for(getattr(spec, "dtype", "complex64")):
         result = run_study_args(study, args, progress=not args.quiet,
@@ -70,11 +75,14 @@ def run(args: argparse.Namespace) -> int:
         records = study_records(study)
         if records is None:
             return 0
+        records, code = diverged_outcome(records)
+        if code is not None:
+            return code
         print_summary(records)
         if not args.no_figures:
             from hybridcv.analysis.training_figures import label
 
-            paths = write_run_figures([(label(records[0]), records)], out)
+            paths = write_run_figures([(label(records[0]), records)], out, args.epoch)
             print(f"figures: {', '.join(str(p) for p in paths if p.suffix == '.png')}")
     return 0
 
@@ -94,27 +102,11 @@ def print_summary(records: list[dict]) -> None:
           f"(final {final.mean():.3f} ± {final.std():.3f})")
 
 
-def write_run_figures(groups: list[tuple[str, list[dict]]], out) -> list:
-    """Accuracy curves and untrained/trained activation panels for each group's median run."""
-    from pathlib import Path
+def write_run_figures(groups: list[tuple[str, list[dict]]], out, epoch: int | None = None
+                      ) -> list:
+    """Accuracy curves and untrained/trained activation panels for each group's median run
+    (:func:`hybridcv.analysis.network_figures.fig2`); the trained panels show the network after
+    ``epoch`` (a checkpoint; default the last), as the paper's Fig. 2c/d show epoch 195."""
+    from hybridcv.analysis.network_figures import fig2
 
-    from hybridcv.analysis.training_figures import accuracy_curves, activation_panels
-    from hybridcv.data import load_dataset
-    from hybridcv.train.predict import predict_probs
-
-    ds = load_dataset()
-    chosen = [(name, runs, exemplary_run(runs)) for name, runs in groups]
-    paths = accuracy_curves(chosen, Path(out) / "accuracy_curves")
-    panels = []
-    for which, tag in (("initial_params", "untrained"), ("params", "trained")):
-        for name, _, rec in chosen:
-            panels.append((f"{name}, {tag} (seed {rec['seed']})",
-                           predict_probs(rec, ds.x_val, which), ds.y_val))
-    paths += activation_panels(panels, Path(out) / "activations", ncols=len(chosen))
-    return paths
-
-
-def exemplary_run(runs: list[dict]) -> dict:
-    """The run with the median maximum validation accuracy (upper median for even counts)."""
-    order = sorted(runs, key=lambda r: (r["max_val_acc"], r["seed"]))
-    return order[len(order) // 2]
+    return fig2(groups, out, epoch)

@@ -7,6 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
+from hybridcv.cli.common import add_run_selection_args, selected_hybrid
+
 HELP = """\
 For one trained hybrid run and one input sample, the Wigner function W(x, p) of each mode's
 reduced state after the encoding and after each gate group of every CV layer (U1, S, U2, D, K;
@@ -32,15 +34,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                               description=HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("source", metavar="SOURCE", help="study folder, bundle or record file")
-    p.add_argument("--run-id", help="the run (16 hex digits)")
-    p.add_argument("--seed", type=int, help="the run's seed")
-    p.add_argument("--modes", type=int, help="qumodes M of the run")
-    p.add_argument("--layers", type=int, help="CV layers L of the run")
-    p.add_argument("--cutoff", type=int, help="Fock cutoff of the run")
+    add_run_selection_args(p)
     p.add_argument("--sample", type=int, default=0,
                    help="index of the input in the validation set (default 0)")
-    p.add_argument("--initial", action="store_true",
-                   help="the untrained (initial) parameters instead of the final ones")
     p.add_argument("--every-gate", action="store_true",
                    help="a column per primitive gate instead of per gate group")
     p.add_argument("--extent", type=float, default=4.5,
@@ -52,41 +48,18 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def select_hybrid(records: list[dict], args: argparse.Namespace) -> dict:
-    """The one hybrid record matching the selection flags; ``ValueError`` listing the
-    candidates when none or several match."""
-    want = {"modes": args.modes, "layers": args.layers, "cutoff": args.cutoff}
-    hits = [r for r in records if r["spec"].get("kind") == "hybrid"
-            and (args.run_id is None or r.get("run_id") == args.run_id)
-            and (args.seed is None or r.get("seed") == args.seed)
-            and all(v is None or r["spec"].get(k) == v for k, v in want.items())]
-    if len(hits) == 1:
-        return hits[0]
-
-    def name(r: dict) -> str:
-        s = r["spec"]
-        return (f"{r.get('run_id')} (M{s['modes']} L{s['layers']} c{s['cutoff']} "
-                f"seed {r.get('seed')})")
-
-    pool = hits or [r for r in records if r["spec"].get("kind") == "hybrid"]
-    listing = ", ".join(name(r) for r in pool[:8]) + (" ..." if len(pool) > 8 else "")
-    if not hits:
-        raise ValueError(f"no hybrid run in {args.source!r} matches the selection"
-                         + (f"; hybrid runs there: {listing}" if pool else ""))
-    raise ValueError(f"{len(hits)} hybrid runs match; choose one with --run-id or --seed (and "
-                     f"--modes/--layers/--cutoff): {listing}")
-
-
 def run(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from hybridcv.records import record_network, records_or_file
+    from hybridcv.records import (
+        record_network,
+    )
 
     if not 11 <= args.points <= 801:
         raise ValueError(f"--points must be in 11..801, got {args.points}")
     if not 0.5 <= args.extent <= 50:
         raise ValueError(f"--extent must be in [0.5, 50], got {args.extent}")
-    record = select_hybrid(records_or_file(args.source), args)
+    record = selected_hybrid(args)
     from hybridcv.data import load_dataset
 
     data = load_dataset()
@@ -108,12 +81,15 @@ def run(args: argparse.Namespace) -> int:
     axis = add_wigner(stages, args.extent, args.points)
     out = Path(args.output)
     s = net.spec
+    state = ("initial" if args.initial else "trained" if args.epoch is None
+             else f"epoch {args.epoch}")
     title = (f"hybrid M={s.modes} L={s.layers} cutoff {s.cutoff}, run {record.get('run_id')} "
-             f"(seed {record.get('seed')}, {'initial' if args.initial else 'trained'}), "
+             f"(seed {record.get('seed')}, {state}), "
              f"validation sample {args.sample} (class {int(data.y_val[args.sample])})")
     files = gate_progression_figure(stages, axis, out / "wigner", title)
     report = {"run_id": record.get("run_id"), "seed": record.get("seed"), "spec": record["spec"],
               "parameters": "initial_params" if args.initial else "params",
+              "epoch": 0 if args.initial else record.get("epoch"),
               "sample": args.sample, "label": int(data.y_val[args.sample]),
               "probs": probs.tolist(), "predicted": int(np.argmax(probs)),
               "grid": {"extent": args.extent, "points": args.points},

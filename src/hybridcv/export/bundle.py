@@ -39,7 +39,7 @@ from hybridcv.models.hybrid import encode, encoding_scale
 from hybridcv.models.network import forward
 from hybridcv.models.spec import HybridSpec, spec_from_dict
 from hybridcv.models.vocab import CV_NAMES, ENC_KEYS
-from hybridcv.records import real_dtype_of, records_or_file
+from hybridcv.records import real_dtype_of, records_or_file, select_hybrid
 from hybridcv.records import record_network as network_of_record
 from hybridcv.train.options import RunOptions
 
@@ -54,29 +54,13 @@ CV_LAYERS = "cv_layers.npz"
 
 # ---- records ---------------------------------------------------------------------------------
 def select_record(source: str | os.PathLike, seed: int | None = None,
-                  run_id: str | None = None) -> dict[str, Any]:
-    """One run record from a record file, a run folder (``runs/*.json``) or a study folder.
-
-    With several records, ``seed`` or ``run_id`` must pick exactly one (``ValueError`` listing
-    the choices otherwise)."""
-    path = Path(source)
-    everything = records_or_file(path)
-    records = everything
-    if run_id is not None:
-        records = [r for r in records if r.get("run_id") == run_id]
-    if seed is not None:
-        records = [r for r in records if r.get("seed") == seed]
-    if len(records) != 1:
-        what = "no record" if not records else f"{len(records)} records"
-        choices = ", ".join(f"{r.get('run_id')} (seed {r.get('seed')})"
-                            for r in everything[:20]) if path.is_dir() else str(path)
-        raise ValueError(f"{what} in {str(path)!r} match seed={seed} run_id={run_id}; choose "
-                         f"one with --seed or --run-id: {choices}")
-    rec = records[0]
-    if rec.get("spec", {}).get("kind") != "hybrid":
-        raise ValueError(f"run {rec.get('run_id')} is a {rec.get('spec', {}).get('kind')!r} "
-                         "network; only hybrid networks have a quantum part to export")
-    return rec
+                  run_id: str | None = None, modes: int | None = None,
+                  layers: int | None = None, cutoff: int | None = None) -> dict[str, Any]:
+    """The one hybrid run record of a record file, a run or study folder, or a bundle that the
+    selection picks (:func:`hybridcv.records.select_hybrid`; ``ValueError`` listing the
+    matching runs otherwise)."""
+    return select_hybrid(records_or_file(Path(source)), str(source), run_id=run_id, seed=seed,
+                         modes=modes, layers=layers, cutoff=cutoff)
 
 
 real_dtype = real_dtype_of
@@ -240,7 +224,8 @@ def export_record(record: Mapping[str, Any], fmt: str, out: str | os.PathLike, *
             raise ValueError(f"sample {sample!r} out of range; the {split} split has samples "
                              f"0..{len(xs) - 1}")
         smp = {"x": xs[sample], "index": int(sample), "split": split, "label": int(ys[sample])}
-    meta = {"run_id": record.get("run_id"), "seed": record.get("seed"), "params": which}
+    meta = {"run_id": record.get("run_id"), "seed": record.get("seed"), "params": which,
+            **({"epoch": record["epoch"]} if "epoch" in record else {})}
     options = RunOptions.from_record(record.get("options")).to_record()
     if options:  # the exported circuit is the ideal one; the run's options are recorded beside it
         meta["run_options"] = options

@@ -19,8 +19,11 @@ def _sum_except_batch(x: jax.Array) -> jax.Array:
 
 
 def trace(ket: jax.Array) -> jax.Array:
-    """``Tr rho = sum_n |psi_n|^2`` per batch element (the squared 2-norm), shape ``(batch,)``."""
-    return _sum_except_batch(jnp.abs(ket) ** 2)
+    """``Tr rho = sum_n |psi_n|^2 = sum_n (Re psi_n)^2 + (Im psi_n)^2`` per batch element (the
+    squared 2-norm), shape ``(batch,)``; on the real and imaginary planes, whose gradient XLA
+    runs in about half the time of ``|psi|^2``'s."""
+    re, im = jnp.real(ket), jnp.imag(ket)
+    return _sum_except_batch(re * re + im * im)
 
 
 def fock_probabilities(ket: jax.Array, mode: int) -> jax.Array:
@@ -53,8 +56,23 @@ def quad_p(ket: jax.Array, mode: int) -> jax.Array:
 
 
 def quad_x_all(ket: jax.Array) -> jax.Array:
-    """``<x_k>`` for every mode, shape ``(batch, n_modes)``: the homodyne readout of the paper."""
-    return jnp.stack([quad_x(ket, k) for k in range(ket.ndim - 1)], axis=-1)
+    """``<x_k>`` for every mode, shape ``(batch, n_modes)``: the homodyne readout of the paper.
+
+    The same sum as :func:`quad_x`, ``2 Re sum_n sqrt(n) psi^*_{..n-1..} psi_{..n..}``, written on
+    the real and imaginary planes (``Re(conj(u) v) = Re u Re v + Im u Im v``), whose gradient XLA
+    runs in about half the time of the complex product's."""
+    re, im = jnp.real(ket), jnp.imag(ket)
+    out = []
+    for k in range(ket.ndim - 1):
+        ax = k + 1
+        d = ket.shape[ax]
+        shape = [1] * ket.ndim
+        shape[ax] = d - 1
+        w = jnp.asarray(2.0 * np.sqrt(np.arange(1, d)), dtype=re.dtype).reshape(shape)
+        lo_re, hi_re = (jax.lax.slice_in_dim(re, a, b, axis=ax) for a, b in ((0, d - 1), (1, d)))
+        lo_im, hi_im = (jax.lax.slice_in_dim(im, a, b, axis=ax) for a, b in ((0, d - 1), (1, d)))
+        out.append(_sum_except_batch((lo_re * hi_re + lo_im * hi_im) * w))
+    return jnp.stack(out, axis=-1)
 
 
 def mean_photon(ket: jax.Array, mode: int) -> jax.Array:

@@ -20,6 +20,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from hybridcv.errors import NonFiniteError
 from hybridcv.fock import density, kets
 from hybridcv.fock.circuit import (
     PRIMITIVE_ARITY,
@@ -34,6 +35,7 @@ from hybridcv.fock.circuit import (
 )
 from hybridcv.fock.conventions import LOSS_GATE, real_dtype
 from hybridcv.fock.loss import apply_loss
+from hybridcv.fock.memory import check_memory, check_state_size, simulate_bytes
 from hybridcv.fock.moments import state_moments
 from hybridcv.fock.validate import check_cutoff, check_dtype, check_positive_int
 
@@ -204,13 +206,56 @@ def _outputs(state: jax.Array, mixed: bool) -> dict[str, jax.Array]:
 
 
 def _to_arrays(parsed, rdt) -> list:
+    """The ops' parameters as arrays of the real dtype; ``ValueError`` naming the op whose value
+    the dtype cannot represent (no numpy overflow warning)."""
+    big = float(np.finfo(rdt).max)
     out = []
-    for _, _, p in parsed:
+    for i, (gate, _, p) in enumerate(parsed):
+        values = [v for vs in p.values() for v in vs] if isinstance(p, dict) else list(p)
+        for v in values:
+            if abs(float(v)) > big:
+                raise ValueError(f"op {i} ({gate}): value {v!r} overflows {np.dtype(rdt).name} "
+                                 f"(largest {big:.3g}); use a smaller value or complex128")
         if isinstance(p, dict):
             out.append({k: jnp.asarray(v, dtype=rdt) for k, v in p.items()})
         else:
             out.append([jnp.asarray(v, dtype=rdt) for v in p])
     return out
+
+
+def _check_size(parsed, prims: list[Op], n_modes: int, cutoff: int, dtype) -> None:
+    """:class:`~hybridcv.fock.memory.SizeError` before any state is allocated when the circuit's
+    state (a density matrix after a loss) cannot be held here."""
+    mixed = any(op.gate == LOSS_GATE for op in prims)
+    check_state_size(n_modes, cutoff, 1, False, "simulate")
+    if mixed:
+        check_state_size(n_modes, cutoff, 1, True, "simulate (a LossChannel makes it mixed)")
+    two = sum(len(op.modes) == 2 for op in prims)
+    est = simulate_bytes(n_modes, cutoff, dtype, mixed, n_single=len(prims) - two + 1,
+                         n_two_mode=two)
+    check_memory(est, f"simulate: {n_modes} modes at cutoff {cutoff} ({np.dtype(dtype).name}"
+                      f"{', mixed' if mixed else ''})")
+
+
+def _finite(tree: Any) -> bool:
+    return all(bool(np.all(np.isfinite(np.asarray(x)))) for x in jax.tree_util.tree_leaves(tree))
+
+
+def _first_overflow(prims: list[Op], owners: list[int], parsed, n_modes: int, cutoff: int,
+                    dtype, kernel: str | None) -> str:
+    """The op (index, gate, parameters) after which the state first stops being finite,
+    found by replaying the primitives one at a time (only after a non-finite result)."""
+    state, mixed = vacuum(n_modes, cutoff, 1, dtype), False
+    for op, owner in zip(prims, owners, strict=True):
+        if op.gate == LOSS_GATE and not mixed:
+            state, mixed = density.ket_to_dm(state), True
+        state = _run(state, [op], cutoff, dtype, mixed, kernel)
+        if not _finite(state):
+            gate, modes, params = parsed[owner]
+            shown = params if not isinstance(params, dict) else {k: list(v)
+                                                                  for k, v in params.items()}
+            return f"op {owner} ({gate} {shown} on modes {list(modes)})"
+    return "the moments of the final state"
 
 
 def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
@@ -223,6 +268,9 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
     in the reference's interleaved order), its trace ``norm``, the purity of a mixed state and
     per mode ``quad_x``, ``quad_p`` (hbar = 2), ``mean_photon`` and the variances
     (:mod:`hybridcv.fock.moments`), none divided by the trace (tests/data/README.md).
+    Before anything is allocated the state's size is checked (:mod:`hybridcv.fock.memory`:
+    :class:`~hybridcv.fock.memory.SizeError`); a result that is not finite although the inputs
+    were (an overflow) is a :class:`~hybridcv.errors.NonFiniteError` naming the op.
     ``dtype``: ``complex64`` (default) or ``complex128`` (requires ``jax_enable_x64``).
     ``kernel``: ``"auto"``, ``"native"`` or ``"xla"`` (:mod:`hybridcv.fock.kernel`; ``None`` =
     the process default).
@@ -235,13 +283,25 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
     # Eager: every gate builder is jitted per (cutoff, dtype) and the gates between two losses
     # run as one sequence (one native-kernel call, or one jitted contraction per gate), so a new
     # circuit costs no fresh compilation of the whole graph.
-    prims = expand(parsed, _to_arrays(parsed, rdt))
+    arrays = _to_arrays(parsed, rdt)
+    owners: list[int] = []
+    prims: list[Op] = []
+    for i, (p, a) in enumerate(zip(parsed, arrays, strict=True)):
+        ops_i = expand([p], [a])
+        prims += ops_i
+        owners += [i] * len(ops_i)
+    _check_size(parsed, prims, n_modes, cutoff, dtype)
     first = next((i for i, op in enumerate(prims) if op.gate == LOSS_GATE), len(prims))
     state = _run(vacuum(n_modes, cutoff, 1, dtype), prims[:first], cutoff, dtype, False, kernel)
     mixed = first < len(prims)
     if mixed:
         state = _run(density.ket_to_dm(state), prims[first:], cutoff, dtype, True, kernel)
     out = {k: np.asarray(v) for k, v in _outputs(state, mixed).items()}
+    if not (_finite(out) and _finite(state)):
+        where = _first_overflow(prims, owners, parsed, n_modes, cutoff, dtype, kernel)
+        raise NonFiniteError(f"simulate: the state overflowed (NaN or inf) at {where}: its "
+                             f"amplitudes cannot be represented in {np.dtype(dtype).name} at "
+                             f"cutoff {cutoff}; use smaller parameters")
     return SimulationResult(
         ket=None if mixed else np.asarray(state[0]), norm=float(out["norm"]),
         quad_x=out["quad_x"], quad_p=out["quad_p"], mean_photon=out["mean_photon"],

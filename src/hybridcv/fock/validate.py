@@ -11,12 +11,16 @@ import numpy as np
 from hybridcv.fock.conventions import DTYPES
 
 
-def check_positive_int(name: str, value: Any, minimum: int = 1) -> int:
-    """Return ``value`` as int, or raise naming it: TypeError if not an int, ValueError if small."""
+def check_positive_int(name: str, value: Any, minimum: int = 1,
+                       maximum: int | None = None) -> int:
+    """Return ``value`` as int, or raise naming it: TypeError if not an int, ValueError if
+    outside ``minimum..maximum``."""
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
         raise TypeError(f"{name} must be an int, got {value!r} ({type(value).__name__})")
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name} must be in {minimum}..{maximum}, got {value}")
     return int(value)
 
 

@@ -28,6 +28,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv.fock.conventions import real_dtype
+from hybridcv.fock.memory import check_memory, check_state_size, network_gates, simulate_bytes
 from hybridcv.fock.validate import check_positive_int
 from hybridcv.io import read_cache_table, write_cache_entry
 from hybridcv.models.hybrid import quantum_layer
@@ -93,6 +94,11 @@ def search_a_max(spec: HybridSpec, seed: int = 0, threshold: float = 0.99) -> fl
     """Run the search for ``spec``'s (modes, layers, cutoff, encoding order); no caching."""
     if not (isinstance(threshold, float) and 0.0 < threshold < 1.0):
         raise ValueError(f"threshold must be a float in (0, 1), got {threshold!r}")
+    what = f"the a_max search for M={spec.modes} L={spec.layers} at cutoff {spec.cutoff}"
+    check_state_size(spec.modes, spec.cutoff, what=what)
+    n_single, n_two = network_gates(spec.modes, spec.layers)
+    check_memory(simulate_bytes(spec.modes, spec.cutoff, spec.dtype, n_single=n_single,
+                                n_two_mode=n_two), what)
     guess = initial_guess(spec.cutoff, threshold)
     a, count, it = _search(spec, jnp.asarray(guess), jax.random.PRNGKey(seed), threshold)
     a = float(a)

@@ -23,6 +23,7 @@ __all__ = [
     "count_parameters",
     "cv_layer_parameter_count",
     "equivalent_classical_layer_size",
+    "hybrid_layer_counts",
     "hybrid_parameter_count",
 ]
 
@@ -59,7 +60,20 @@ def hybrid_parameter_count(modes: int, layers: int, n_in: int = 8, n_out: int = 
     n_layers = _check_positive_int("layers", layers)
     n_in = _check_positive_int("n_in", n_in)
     n_out = _check_positive_int("n_out", n_out)
-    return 5 * m * (n_in + 1) + n_layers * cv_layer_parameter_count(m) + n_out * (m + 1)
+    return sum(hybrid_layer_counts(m, n_layers, n_in, n_out).values())
+
+
+def hybrid_layer_counts(modes: int, layers: int, n_in: int = 8,
+                        n_out: int = 4) -> dict[str, int]:
+    """The hybrid's parameters per part (docs/method.md §2.8; the inset of the paper's Fig. 1d):
+    ``input`` ``5M(n_in + 1)`` (the dense encoding layer), ``cv`` ``L (2M(M-1) + 7M)``,
+    ``output`` ``n_out (M + 1)``; they add up to :func:`hybrid_parameter_count`."""
+    m = _check_positive_int("modes", modes)
+    n_layers = _check_positive_int("layers", layers)
+    n_in = _check_positive_int("n_in", n_in)
+    n_out = _check_positive_int("n_out", n_out)
+    return {"input": 5 * m * (n_in + 1), "cv": n_layers * cv_layer_parameter_count(m),
+            "output": n_out * (m + 1)}
 
 
 def equivalent_classical_layer_size(modes: int, n_in: int, n_out: int) -> int:

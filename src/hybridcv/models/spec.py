@@ -16,6 +16,33 @@ from hybridcv.fock.validate import check_positive_int
 from hybridcv.models.counting import classical_widths, hybrid_parameter_count
 from hybridcv.models.vocab import KINDS
 
+#: sanity bounds: a network beyond them cannot be meant (the paper's go to M = 5, L = 5)
+MAX_MODES = 100
+MAX_LAYERS = 100
+#: a_max is refused where the coherent state D(a_max)|0> keeps less than this share of its norm
+#: inside the cutoff (the trace search itself never goes beyond 0.99)
+A_MAX_MIN_TRACE = 0.5
+
+
+def coherent_trace(alpha: float, cutoff: int) -> float:
+    """``sum_{n<D} e^{-a^2} a^{2n} / n!``: the norm the coherent state ``|alpha>`` keeps in the
+    cutoff D (the quantity of the a_max search's initial guess, docs/method.md §5)."""
+    if alpha == 0:
+        return 1.0
+    log_a2 = 2.0 * math.log(abs(alpha))
+    return math.fsum(math.exp(-alpha * alpha + n * log_a2 - math.lgamma(n + 1))
+                     for n in range(cutoff))
+
+
+def a_max_bound(cutoff: int) -> float:
+    """The largest a_max accepted at ``cutoff`` (two decimals): beyond it the encoded coherent
+    state keeps less than :data:`A_MAX_MIN_TRACE` of its norm in the Fock space."""
+    lo, hi = 0.0, 2.0 + 2.0 * math.sqrt(cutoff)
+    for _ in range(60):
+        mid = (lo + hi) / 2
+        lo, hi = (mid, hi) if coherent_trace(mid, cutoff) >= A_MAX_MIN_TRACE else (lo, mid)
+    return math.floor(lo * 100) / 100
+
 
 @dataclass(frozen=True)
 class HybridSpec:
@@ -107,6 +134,24 @@ class ClassicalSpec:
 
 
 Spec = HybridSpec | ClassicalSpec
+
+
+def check_sane(spec: Spec) -> None:
+    """``ValueError`` for a network that cannot be meant (issue 13): more than
+    :data:`MAX_MODES` modes or :data:`MAX_LAYERS` layers, or an a_max beyond
+    :func:`a_max_bound` at its cutoff. Applied to what a user asks to train (flags, study files,
+    every plan of a study), never to stored specs: a record or manifest written before keeps
+    reading."""
+    check_positive_int("modes", spec.modes, maximum=MAX_MODES)
+    check_positive_int("layers", spec.layers, maximum=MAX_LAYERS)
+    if isinstance(spec, HybridSpec) and spec.a_max is not None:
+        bound = a_max_bound(spec.cutoff)
+        if spec.a_max > bound:
+            raise ValueError(
+                f"a_max {spec.a_max:g} is too large for cutoff {spec.cutoff}: the encoded "
+                f"coherent state would keep only {coherent_trace(spec.a_max, spec.cutoff):.2g} "
+                f"of its norm in the Fock space; allowed 0 < a_max <= {bound} (the trace search "
+                "stays below it; omit --a-max to run it)")
 
 
 def make_spec(kind: str, **kwargs: Any) -> Spec:

@@ -5,7 +5,8 @@ near-ideal bits. Pure functions of (key, params, bits); no file I/O.
 Modules: ``enob`` (paper Eq. 2), ``groups`` (which leaves get noise, and their ranges),
 ``perturb`` (Gaussian noise on a pytree), ``training`` (noise-aware training's hook), ``curves``
 (accuracy against ENOB over noise draws, near-ideal bits), ``select`` (which trained records a
-noise analysis evaluates).
+noise analysis evaluates), ``distribution`` (near-ideal ENOB over every well-trained network
+and several noise seeds).
 """
 
 from hybridcv.noise.curves import (
@@ -21,6 +22,12 @@ from hybridcv.noise.curves import (
     near_ideal,
     noisy_accuracies,
     robustness_curve,
+)
+from hybridcv.noise.distribution import (
+    DEFAULT_NOISE_SEEDS,
+    distribution_jobs,
+    near_ideal_distribution,
+    well_trained,
 )
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits, enob_to_sigma, sigma_to_enob
 from hybridcv.noise.groups import (
@@ -47,7 +54,8 @@ from hybridcv.noise.select import (
 from hybridcv.noise.training import training_noise
 
 __all__ = [
-    "CurveJob", "DEFAULT_BITS", "DEFAULT_DRAWS", "GATE_GROUPS", "GROUPS", "NEAR_IDEAL_FRACTION",
+    "CurveJob", "DEFAULT_BITS", "DEFAULT_DRAWS", "DEFAULT_NOISE_SEEDS", "distribution_jobs",
+    "near_ideal_distribution", "well_trained", "GATE_GROUPS", "GROUPS", "NEAR_IDEAL_FRACTION",
     "NOISELESS_BITS", "NearIdeal", "PAPER_NEAR_IDEAL", "RobustnessCurve", "amplitude_range",
     "auto_bits_chunk", "available_groups", "bits_grid", "check_bits", "check_group", "crossing",
     "curve_of", "draw_keys", "enob_to_sigma", "group_mask", "leaf_groups", "masked_sigma_tree",

@@ -20,7 +20,7 @@ from hybridcv.models.vocab import GATE_GROUPS, GROUPS, KINDS
 from hybridcv.noise.curves import RobustnessCurve, robustness_curve
 from hybridcv.noise.enob import NOISELESS_BITS
 from hybridcv.noise.groups import amplitude_range, check_group
-from hybridcv.records import record_network
+from hybridcv.records import is_diverged, record_network
 
 SELECTIONS = ("median", "best")
 RANK_KEYS = ("final_train_acc", "final_val_acc", "max_val_acc")
@@ -40,9 +40,11 @@ def spec_label(spec: dict) -> str:
 
 def trained_records(records: Sequence[dict], modes: int | None = None, layers: int | None = None,
                     cutoff: int | None = None) -> dict[str, list[dict]]:
-    """Trained records (with ``params``) per kind, after the optional filters; ``ValueError`` if
-    none is left or a kind holds more than one network spec."""
+    """Trained records (with ``params``, not diverged) per kind, after the optional filters;
+    ``ValueError`` if none is left (naming diverged runs) or a kind holds more than one network
+    spec."""
     out: dict[str, list[dict]] = {}
+    diverged = 0
     for rec in records:
         spec = rec.get("spec", {})
         if not rec.get("params"):
@@ -53,7 +55,13 @@ def trained_records(records: Sequence[dict], modes: int | None = None, layers: i
             continue
         if cutoff is not None and spec.get("kind") == "hybrid" and spec.get("cutoff") != cutoff:
             continue
+        if is_diverged(rec):  # no trained network: never perturbed, never chosen
+            diverged += 1
+            continue
         out.setdefault(spec.get("kind", "?"), []).append(rec)
+    if not out and diverged:
+        raise ValueError(f"every matching run record ({diverged}) is of a run that diverged "
+                         "(status 'diverged'): there is no trained network to perturb")
     if not out:
         flt = {k: v for k, v in (("modes", modes), ("layers", layers), ("cutoff", cutoff))
                if v is not None}

@@ -171,9 +171,7 @@ def run_on_dask(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: Sw
                     pending.discard(fut)
                     task, payload, n = futures[fut]
                     if fut.status == "finished":
-                        out = fut.result()
-                        result.trained += out["trained"]
-                        result.tasks_run += 1
+                        result.add(fut.result(), n)
                     else:
                         exc = fut.exception()
                         note_failure(study_dir, task, payload, exc)

@@ -25,20 +25,22 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from hybridcv.io import ensure_writable_dir, read_json, write_json_atomic
-from hybridcv.sweep import dask_executor
+from hybridcv.records import DAMAGED_DIR, RUNS_DIR, record_state
+from hybridcv.sweep import claims, dask_executor
 from hybridcv.sweep.dask_executor import MissingDependencyError, SlurmOptions
 from hybridcv.sweep.progress import ProgressBar, SweepResult
 from hybridcv.sweep.study import Study, Task
 from hybridcv.sweep.study_file import study_from_dict
 from hybridcv.sweep.worker import (
+    TO_TRAIN,
     clear_file,
     enable_compile_cache,
     error_path,
-    missing,
     run_task,
     task_payload,
 )
@@ -48,8 +50,12 @@ __all__ = [
     "MANIFEST",
     "MissingDependencyError",
     "SlurmOptions",
+    "StudyPlan",
     "SweepResult",
+    "check_manifest",
+    "check_output_dir",
     "parse_shard",
+    "plan_study",
     "read_manifest",
     "run_study",
     "shard_tasks",
@@ -102,6 +108,32 @@ def manifest_dict(study: Study) -> dict[str, Any]:
             "n_runs": study.n_runs, "tasks": [t.to_dict() for t in study.tasks()]}
 
 
+def check_manifest(study: Study, study_dir: str | os.PathLike,
+                   force: bool | str = False) -> bool:
+    """Whether :func:`write_manifest` would write ``study``'s manifest into ``study_dir``
+    (``False``: the folder's manifest is kept), or the ``ValueError`` it would raise for a folder
+    holding another definition; writes nothing (``--dry-run`` calls it)."""
+    if force not in (True, False, "same-name"):
+        raise ValueError(f"force must be True, False or 'same-name', got {force!r}")
+    path = Path(study_dir) / MANIFEST
+    if not path.exists():
+        return True
+    try:
+        old = study_from_dict(read_json(path)["study"])
+    except (OSError, ValueError, KeyError, TypeError):
+        old = None
+    if old is not None and old.definition() == study.definition():
+        return False
+    if old is not None and force == "same-name" and old.name != study.name:
+        return False
+    if old is not None and not force:
+        raise ValueError(
+            f"{str(path)!r} holds a different definition of study {old.name!r} "
+            f"({old.n_runs} runs); use another --output folder, or --force to replace the "
+            f"manifest (its records stay)")
+    return True
+
+
 def write_manifest(study: Study, study_dir: str | os.PathLike,
                    force: bool | str = False) -> Path:
     """Write ``<study_dir>/study.json`` (unless an identical definition is already there).
@@ -112,23 +144,9 @@ def write_manifest(study: Study, study_dir: str | os.PathLike,
     ``hybridcv train --out`` into a study folder adds runs without hiding the study. Records are
     keyed by run id, so mixing them is safe; only ``sweep status`` would mislead.
     """
-    if force not in (True, False, "same-name"):
-        raise ValueError(f"force must be True, False or 'same-name', got {force!r}")
     path = Path(study_dir) / MANIFEST
-    if path.exists():
-        try:
-            old = study_from_dict(read_json(path)["study"])
-        except (OSError, ValueError, KeyError, TypeError):
-            old = None
-        if old is not None and old.definition() == study.definition():
-            return path
-        if old is not None and force == "same-name" and old.name != study.name:
-            return path
-        if old is not None and not force:
-            raise ValueError(
-                f"{str(path)!r} holds a different definition of study {old.name!r} "
-                f"({old.n_runs} runs); use another --output folder, or --force to replace the "
-                f"manifest (its records stay)")
+    if not check_manifest(study, study_dir, force):
+        return path
     d = manifest_dict(study)
     d["created"] = time.strftime("%Y-%m-%dT%H:%M:%S%z")
     write_json_atomic(path, d)
@@ -149,6 +167,114 @@ def read_manifest(study_dir: str | os.PathLike) -> Study:
     return study_from_dict(d["study"], source=str(path)).with_output(study_dir)
 
 
+# ---- the plan: every check of a run, nothing written ------------------------------------------
+@dataclass
+class StudyPlan:
+    """What :func:`run_study` would do (:func:`plan_study`): the tasks of this shard, for each
+    one with runs to train how many, the damaged records it would move aside and retrain, the
+    records it cannot read (a newer version: left alone) and the tasks another writer holds."""
+
+    study_dir: Path
+    tasks: list[Task]
+    todo: list[tuple[Task, int]] = field(default_factory=list)
+    damaged: list[str] = field(default_factory=list)
+    unreadable: list[str] = field(default_factory=list)
+    held: dict[str, str] = field(default_factory=dict)  # task id -> holder
+
+    @property
+    def planned(self) -> int:
+        return sum(len(t.seeds) for t in self.tasks)
+
+    @property
+    def n_missing(self) -> int:
+        return sum(n for _, n in self.todo)
+
+    def notes(self) -> list[str]:
+        """Lines worth telling before the run (damaged, unreadable, held by another writer)."""
+        lines = []
+        if self.damaged:
+            lines.append(f"{len(self.damaged)} damaged record(s) in {RUNS_DIR}/ will be moved "
+                         f"to {DAMAGED_DIR}/ and trained again: {', '.join(self.damaged[:5])}"
+                         f"{' ...' if len(self.damaged) > 5 else ''}")
+        if self.unreadable:
+            lines.append(f"{len(self.unreadable)} record(s) this hybridcv cannot read (a newer "
+                         f"record_version?) are left alone: {', '.join(self.unreadable[:5])}")
+        if self.held:
+            holders = sorted(set(self.held.values()))
+            lines.append(f"another writer is training {len(self.held)} of these tasks "
+                         f"({'; '.join(holders)}); this one takes the others")
+        return lines
+
+
+def check_output_dir(path: str | os.PathLike) -> Path:
+    """``path`` as a folder that exists or can be created, without creating it; ``ValueError``
+    naming it otherwise (a file on the way, a folder that is not writable)."""
+    p = Path(path)
+    probe = p
+    while not probe.exists():
+        if probe.parent == probe:
+            break
+        probe = probe.parent
+    if probe.exists() and not probe.is_dir():
+        raise ValueError(f"output folder {str(p)!r}: {str(probe)!r} is a file, not a folder")
+    if probe.exists() and not os.access(probe, os.W_OK | os.X_OK):
+        raise ValueError(f"output folder {str(p)!r}: {str(probe)!r} is not writable")
+    return p
+
+
+def plan_study(study: Study, study_dir: str | os.PathLike | None = None, *,
+               executor: str = "local", shard: tuple[int, int] | None = None,
+               force: bool | str = False) -> StudyPlan:
+    """Every check :func:`run_study` applies, writing nothing: the executor (and its extra),
+    the output folder, the folder's manifest (another definition is refused unless ``force``),
+    the sanity bounds of every size left to train (:func:`hybridcv.models.spec.check_sane`,
+    :meth:`hybridcv.train.loop.TrainConfig.check_sane`), the memory each task's ensemble needs
+    (:func:`hybridcv.train.guard.check_training`), and the state of every record (missing,
+    damaged, unreadable) and claim."""
+    from hybridcv.models.spec import check_sane
+    from hybridcv.train.guard import check_training
+
+    if executor not in EXECUTORS:
+        raise ValueError(f"executor {executor!r} not in {list(EXECUTORS)}")
+    if executor != "local":  # fail before touching anything when the extra is missing
+        (dask_executor.import_jobqueue if executor == "slurm" else
+         dask_executor.import_distributed)()
+    out = check_output_dir(study_dir if study_dir is not None else study.output)
+    check_manifest(study, out, force=force)
+    tasks = study.tasks()
+    if shard is not None:
+        tasks = shard_tasks(tasks, *shard)
+    plan = StudyPlan(out, tasks)
+    has_runs = (out / RUNS_DIR).is_dir()
+    checked: set[tuple[str, int]] = set()
+    for t in tasks:
+        states = ([record_state(out, r) for r in t.run_ids] if has_runs
+                  else ["missing"] * len(t.run_ids))
+        plan.damaged += [r for r, st in zip(t.run_ids, states, strict=True) if st == "damaged"]
+        plan.unreadable += [r for r, st in zip(t.run_ids, states, strict=True)
+                            if st == "unreadable"]
+        n = sum(st in TO_TRAIN for st in states)
+        if not n:
+            continue
+        plan.todo.append((t, n))
+        if (t.size.label, n) not in checked:
+            checked.add((t.size.label, n))
+            kind = t.size.kind
+            spec, config = t.size.spec(), study.train_config(kind)
+            try:
+                check_sane(spec)
+                config.check_sane()
+            except ValueError as exc:
+                raise ValueError(f"size {t.size.label}: {exc}") from None
+            check_training(spec, config, n,
+                           study.run_options(kind).for_kind(kind),
+                           what=f"size {t.size.label} ({n} seeds in one ensemble)")
+        info = claims.holder(out, t.task_id)
+        if info is not None:
+            plan.held[t.task_id] = claims.describe(info)
+    return plan
+
+
 # ---- running ----------------------------------------------------------------------------------
 def _run_local(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: SweepResult,
                study_dir: Path) -> None:
@@ -166,8 +292,11 @@ def _run_local(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: Swe
             bar.note(f"hybridcv: task {task.task_id} failed: {type(exc).__name__}: {exc} "
                      f"(see {error_path(study_dir, task.task_id)})")
             continue
-        result.trained += out["trained"]
-        result.tasks_run += 1
+        result.add(out, n_missing)
+        if out.get("left_to"):
+            bar.note(f"hybridcv: task {task.task_id} is being trained by another writer "
+                     f"({out['left_to']}); left to it")
+            continue
         bar.set(base + n_missing)
 
 
@@ -177,39 +306,32 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
               slurm: SlurmOptions | None = None, shard: tuple[int, int] | None = None,
               progress: bool | None = None, compile_cache: str | os.PathLike | None = None,
               force: bool | str = False,
-              on_plan: Callable[[list[Task], int], None] | None = None) -> SweepResult:
+              on_plan: Callable[[StudyPlan], None] | None = None) -> SweepResult:
     """Run (or resume) ``study`` into ``study_dir`` (default ``study.output``).
 
     ``shard=(i, N)`` restricts it to :func:`shard_tasks`. ``progress``: True/False, or None for
     "when stderr is a terminal". ``compile_cache``: a folder for JAX's persistent compilation
     cache on every worker (None: off). ``force``: what to do with a folder's manifest of
-    another definition (:func:`write_manifest`). ``on_plan(tasks, n_missing_runs)`` is called
-    once the plan is known, before any training. Returns a :class:`SweepResult`; failed tasks
+    another definition (:func:`write_manifest`). ``on_plan(plan)`` (a :class:`StudyPlan`) is
+    called once the plan is known, before any training. Every check of :func:`plan_study` runs
+    before anything is written. Returns a :class:`SweepResult`; failed tasks
     are listed there (and in ``<study>/errors/``) instead of raising.
     """
-    if executor not in EXECUTORS:
-        raise ValueError(f"executor {executor!r} not in {list(EXECUTORS)}")
-    if executor != "local":  # fail before touching anything when the extra is missing
-        (dask_executor.import_jobqueue if executor == "slurm" else
-         dask_executor.import_distributed)()
     t0 = time.perf_counter()
-    out_dir = ensure_writable_dir(study_dir if study_dir is not None else study.output)
+    plan = plan_study(study, study_dir, executor=executor, shard=shard, force=force)
+    out_dir = ensure_writable_dir(plan.study_dir)
     write_manifest(study, out_dir, force=force)
-    tasks = study.tasks()
-    if shard is not None:
-        tasks = shard_tasks(tasks, *shard)
     todo: list[tuple[Task, dict, int]] = []
-    planned = sum(len(t.seeds) for t in tasks)
-    for t in tasks:
-        n = len(missing(out_dir, t))
-        if n:
+    planned = plan.planned
+    for t, n in plan.todo:
+        if not claims.holder(out_dir, t.task_id):
             clear_file(error_path(out_dir, t.task_id))
-            todo.append((t, task_payload(t, study, out_dir, compile_cache,
-                                         progress_files=executor != "local"), n))
-    n_missing = sum(n for *_, n in todo)
+        todo.append((t, task_payload(t, study, out_dir, compile_cache,
+                                     progress_files=executor != "local"), n))
+    n_missing = plan.n_missing
     result = SweepResult(out_dir, planned, planned - n_missing)
     if on_plan is not None:
-        on_plan([t for t, *_ in todo], n_missing)
+        on_plan(plan)
     if not todo:
         result.wall_time_s = time.perf_counter() - t0
         return result

@@ -55,7 +55,23 @@ class SweepResult:
     tasks_run: int = 0
     failed: list[tuple[str, str]] = field(default_factory=list)
     wall_time_s: float = 0.0
+    #: runs of the newly trained ones that diverged (status "diverged")
+    diverged: int = 0
+    #: ``(task id, holder, runs)`` of tasks another writer was training (left to it)
+    left: list[tuple[str, str, int]] = field(default_factory=list)
+    #: damaged records moved aside (to ``<study>/damaged/``) and trained again
+    moved_aside: list[str] = field(default_factory=list)
 
     @property
     def ok(self) -> bool:
         return not self.failed
+
+    def add(self, out: dict, n_missing: int) -> None:
+        """Count what :func:`hybridcv.sweep.worker.run_task` returned for a task."""
+        if out.get("left_to"):
+            self.left.append((out["task_id"], out["left_to"], n_missing))
+            return
+        self.trained += out["trained"]
+        self.tasks_run += 1
+        self.diverged += out.get("diverged", 0)
+        self.moved_aside += out.get("moved_aside", [])

@@ -15,7 +15,17 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.io import read_json
-from hybridcv.records import RUNS_DIR, is_bundle, iter_records
+from hybridcv.records import (
+    DAMAGED_DIR,
+    RUNS_DIR,
+    RecordError,
+    is_bundle,
+    iter_records,
+    read_record,
+    record_path,
+    record_status,
+)
+from hybridcv.sweep import claims
 from hybridcv.sweep.executors import MANIFEST, read_manifest
 from hybridcv.sweep.worker import ERRORS_DIR, error_path
 
@@ -26,7 +36,7 @@ __all__ = ["TABLE_COLUMNS", "SizeStatus", "StudyStatus", "collect_table", "study
 TABLE_COLUMNS = (
     "kind", "modes", "layers", "cutoff", "n_params", "seed", "max_val_acc", "final_val_acc",
     "final_train_acc", "argmax_val_epoch", "min_trace", "a_max", "epochs", "wall_time_s",
-    "ensemble_size", "device", "run_id",
+    "ensemble_size", "device", "run_id", "status",
 )
 
 
@@ -38,10 +48,16 @@ class SizeStatus:
     runs: int = 0
     done: int = 0
     failed: int = 0
+    #: of the done runs: those whose record says status "diverged"
+    diverged: int = 0
+    #: runs whose record is damaged (not counted done: ``sweep run`` moves it aside, retrains)
+    damaged: int = 0
+    #: runs whose record this hybridcv cannot read (a newer record_version; left alone)
+    unreadable: int = 0
 
     @property
     def pending(self) -> int:
-        return self.runs - self.done - self.failed
+        return self.runs - self.done - self.failed - self.damaged - self.unreadable
 
 
 @dataclass
@@ -51,6 +67,8 @@ class StudyStatus:
     sizes: list[SizeStatus] = field(default_factory=list)
     errors: dict[str, str] = field(default_factory=dict)  # task id -> error line
     other_records: int = 0  # records in runs/ that the study does not define
+    damaged_files: list[str] = field(default_factory=list)  # with the reason
+    running: dict[str, str] = field(default_factory=dict)  # task id -> claim holder
 
     @property
     def runs(self) -> int:
@@ -65,23 +83,53 @@ class StudyStatus:
         return sum(s.failed for s in self.sizes)
 
     @property
+    def diverged(self) -> int:
+        return sum(s.diverged for s in self.sizes)
+
+    @property
+    def damaged(self) -> int:
+        return sum(s.damaged for s in self.sizes)
+
+    @property
+    def unreadable(self) -> int:
+        return sum(s.unreadable for s in self.sizes)
+
+    @property
     def pending(self) -> int:
-        return self.runs - self.done - self.failed
+        return self.runs - self.done - self.failed - self.damaged - self.unreadable
 
     def to_dict(self) -> dict[str, Any]:
         return {"name": self.name, "study_dir": self.study_dir, "runs": self.runs,
                 "done": self.done, "pending": self.pending, "failed": self.failed,
+                "diverged": self.diverged, "damaged": self.damaged,
+                "unreadable": self.unreadable, "damaged_files": self.damaged_files,
+                "running": self.running,
                 "other_records": self.other_records, "errors": self.errors,
                 "sizes": [{**asdict(s), "pending": s.pending} for s in self.sizes]}
 
     def format(self) -> str:
         head = (f"study {self.name!r} in {self.study_dir}: {self.runs} runs, {self.done} done, "
                 f"{self.pending} pending, {self.failed} failed")
+        extra = [(k, getattr(self, k)) for k in ("diverged", "damaged", "unreadable")]
+        head += "".join(f", {v} {k}" for k, v in extra if v)
+        cols = [k for k, v in extra if v]
         lines = [head, f"{'size':<24}{'params':>7}{'runs':>6}{'done':>6}{'pending':>9}"
-                       f"{'failed':>8}"]
+                       f"{'failed':>8}" + "".join(f"{k:>11}" for k in cols)]
         for s in self.sizes:
             lines.append(f"{s.size:<24}{s.n_params:>7}{s.runs:>6}{s.done:>6}{s.pending:>9}"
-                         f"{s.failed:>8}")
+                         f"{s.failed:>8}" + "".join(f"{getattr(s, k):>11}" for k in cols))
+        if self.damaged_files:
+            lines.append(f"damaged records (not counted done; 'hybridcv sweep run' moves them to "
+                         f"{DAMAGED_DIR}/ and trains them again):")
+            lines += [f"  {p}" for p in self.damaged_files[:20]]
+            if len(self.damaged_files) > 20:
+                lines.append(f"  ... and {len(self.damaged_files) - 20} more")
+        if self.unreadable:
+            lines.append(f"{self.unreadable} record(s) of a record_version this hybridcv cannot "
+                         "read (upgrade hybridcv); left alone")
+        if self.running:
+            lines.append("tasks claimed by a running writer:")
+            lines += [f"  {tid}: {who}" for tid, who in sorted(self.running.items())]
         if self.errors:
             lines.append("failed tasks (details in errors/<task>.json; rerun to retry):")
             lines += [f"  {tid}: {msg}" for tid, msg in sorted(self.errors.items())]
@@ -101,12 +149,23 @@ def _record_ids(study_dir: Path) -> set[str]:
 def study_status(study_dir: str | os.PathLike) -> StudyStatus:
     """Done / pending / failed runs per size of the study in ``study_dir``.
 
-    A run is *done* when its record exists, *failed* when it has none and its task left an error
-    file (the task raised, or its worker was lost), and *pending* otherwise.
+    A run is *done* when it has a valid record (of those, *diverged* when the record says so),
+    *damaged* when its record file cannot be used (named in ``damaged_files``: not JSON, not a
+    record, contents of another run), *unreadable* when its record is of a newer version,
+    *failed* when it has none and its task left an error file (the task raised, or its worker
+    was lost), and *pending* otherwise. ``running`` lists the tasks a live writer has claimed.
     """
     base = Path(study_dir)
     study = read_manifest(base)
     have = _record_ids(base)
+    states: dict[str, str] = {}
+    why: dict[str, str] = {}
+    for rid in have:
+        try:
+            states[rid] = record_status(read_record(record_path(base, rid), run_id=rid))
+        except RecordError as exc:
+            states[rid] = "damaged" if exc.kind == "damaged" else "unreadable"
+            why[rid] = exc.reason
     st = StudyStatus(study.name, str(base))
     by_size: dict[str, SizeStatus] = {}
     for s in study.sizes:
@@ -116,17 +175,29 @@ def study_status(study_dir: str | os.PathLike) -> StudyStatus:
     for task in study.tasks():
         ss = by_size[task.size.label]
         wanted.update(task.run_ids)
-        done = sum(r in have for r in task.run_ids)
+        task_states = [states.get(r, "missing") for r in task.run_ids]
+        done = sum(x in ("ok", "diverged") for x in task_states)
         ss.runs += len(task.run_ids)
         ss.done += done
+        ss.diverged += task_states.count("diverged")
+        ss.damaged += task_states.count("damaged")
+        ss.unreadable += task_states.count("unreadable")
+        for r, x in zip(task.run_ids, task_states, strict=True):
+            if x == "damaged":
+                st.damaged_files.append(f"{RUNS_DIR}/{r}.json: {why[r]}")
+        info = claims.holder(base, task.task_id)
+        if info is not None:
+            st.running[task.task_id] = claims.describe(info)
         epath = error_path(base, task.task_id)
-        if done < len(task.run_ids) and epath.is_file():
-            ss.failed += len(task.run_ids) - done
+        missing = task_states.count("missing")
+        if missing and epath.is_file():
+            ss.failed += missing
             try:
                 st.errors[task.task_id] = json.loads(epath.read_text()).get("error", "?")
             except (OSError, ValueError):
                 st.errors[task.task_id] = f"unreadable {ERRORS_DIR}/{epath.name}"
     st.other_records = len(have - wanted)
+    st.damaged_files.sort()
     return st
 
 
@@ -141,6 +212,7 @@ def _row(rec: dict[str, Any]) -> dict[str, Any]:
         "a_max": rec.get("a_max"), "epochs": train.get("epochs"),
         "wall_time_s": rec.get("wall_time_s"), "ensemble_size": rec.get("ensemble_size"),
         "device": rec.get("device"), "run_id": rec["run_id"],
+        "status": record_status(rec),
     }
 
 
@@ -157,9 +229,12 @@ def collect_table(study_dir: str | os.PathLike) -> Any:
     if not rows:
         raise ValueError(f"{str(base)!r} holds no run records yet ({RUNS_DIR}/*.json)")
     df = pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
-    for col in ("modes", "layers", "n_params", "seed", "argmax_val_epoch", "epochs",
-                "ensemble_size"):
+    for col in ("modes", "layers", "n_params", "seed", "epochs", "ensemble_size"):
         df[col] = df[col].astype("int64")
+    # a diverged run has no accuracy: missing values (empty in CSV), beside status "diverged"
+    df["argmax_val_epoch"] = df["argmax_val_epoch"].astype("Int64")
+    for col in ("max_val_acc", "final_val_acc", "final_train_acc", "min_trace"):
+        df[col] = df[col].astype("float64")
     df["cutoff"] = df["cutoff"].astype("Int64")
     df["kind"] = pd.Categorical(df["kind"], categories=["hybrid", "classical"])
     df = df.sort_values(["kind", "modes", "layers", "cutoff", "seed", "run_id"],
@@ -198,8 +273,9 @@ def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLi
                            ) -> tuple[int, int]:
     """Write the records of a bundle back into a study folder (``runs/<run_id>.json``, and its
     manifest when the folder has none), so that ``sweep run`` resumes where the bundle's study
-    stopped; records already in the folder are left alone. Returns ``(written, present)``."""
-    from hybridcv.records import has_record, read_bundle, write_record
+    stopped; records already in the folder are left alone (a damaged one is moved aside to
+    ``damaged/`` and replaced). Returns ``(written, present)``."""
+    from hybridcv.records import move_aside, read_bundle, record_state, write_record
     from hybridcv.sweep.executors import write_manifest
     from hybridcv.sweep.study_file import study_from_dict
 
@@ -210,9 +286,12 @@ def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLi
         write_manifest(study_from_dict(manifest["study"]), out)
     written = present = 0
     for rec in records:
-        if has_record(out, rec["run_id"]):
+        state = record_state(out, rec["run_id"])
+        if state not in ("missing", "damaged"):
             present += 1
             continue
+        if state == "damaged":  # kept in damaged/, replaced by the bundle's copy
+            move_aside(out, rec["run_id"])
         write_record(out, dict(rec))
         written += 1
     return written, present

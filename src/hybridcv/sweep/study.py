@@ -209,7 +209,7 @@ class Study:
     def to_dict(self) -> dict[str, Any]:
         """The study in the TOML schema (one group per size); ``study_from_dict`` inverts it."""
         return {"name": self.name, "description": self.description, "output": str(self.output),
-                "chunk_size": self.chunk_size, "train": self.train.to_dict(),
+                "chunk_size": self.chunk_size, "train": self.train.settings(),
                 **({"beyond": self.beyond.to_record()} if not self.beyond.plain else {}),
                 "group": [s.to_dict() for s in self.sizes]}
 
@@ -218,6 +218,7 @@ class Study:
         d = self.to_dict()
         d.pop("output")
         d.pop("description")
+        d["train"].pop("checkpoint_epochs", None)  # what is recorded, not what runs
         return d
 
     def summary(self) -> str:

@@ -17,6 +17,8 @@ study, docs/method.md §4 and A8)::
     l1 = 0.01
     adam_eps = 1e-7
     gradient = "autodiff"           # or "parameter_shift" (hybrid groups only, no loss/shots)
+    checkpoint_epochs = [1, 195]    # parameters also kept after these epochs ("last" allowed);
+                                    # recorded only: not part of the run ids
 
     [beyond]                        # RunOptions, all optional (default: the paper's network)
     loss = 0.9                      # transmissivity after each CV layer (hybrid only)
@@ -129,6 +131,12 @@ def _train(where: str, v: Any) -> TrainConfig:
         if k in kw and _is_int(kw[k]):
             kw[k] = float(kw[k])
     for k, x in kw.items():
+        if k == "checkpoint_epochs":
+            if not (isinstance(x, list) and all(_is_int(e) or e == "last" for e in x)):
+                raise _fail(f"{where}.{k}", f"expected a list of epochs (integers or 'last'), "
+                                            f"got {x!r}")
+            kw[k] = tuple(x)
+            continue
         want = ("an integer" if k in TRAIN_INTS else "a string" if k in TRAIN_STRINGS
                 else "a number")
         ok = (_is_int(x) if k in TRAIN_INTS else isinstance(x, str) if k in TRAIN_STRINGS

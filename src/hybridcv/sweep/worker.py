@@ -7,9 +7,11 @@ whose record is missing (:func:`train_task`: the run options become the network'
 function and, for noise-aware training, the weight-noise hook), and writes each record itself,
 atomically, into ``<study>/runs/`` -- so a study killed at any moment resumes with nothing lost
 and nothing duplicated. A task that raises leaves ``<study>/errors/<task_id>.json`` (the error
-and its traceback) and re-raises; a later success removes it. While it trains, a task may keep
-``<study>/progress/<task_id>.json`` up to date (the epoch reached), which is how the client of a
-Dask cluster draws its progress bar.
+and its traceback) and re-raises; a later success removes it. A task is claimed while it trains
+(:mod:`hybridcv.sweep.claims`), so two writers on one folder share the tasks; a damaged record
+is moved aside to ``<study>/damaged/`` (kept) and its run trained again. While it trains, a task
+may keep ``<study>/progress/<task_id>.json`` up to date (the epoch reached), which is how the
+client of a Dask cluster draws its progress bar.
 """
 
 from __future__ import annotations
@@ -25,7 +27,8 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.io import cache_dir, read_json, write_json_atomic
-from hybridcv.records import RUNS_DIR, has_record, write_record
+from hybridcv.records import RUNS_DIR, move_aside, record_state, write_record
+from hybridcv.sweep import claims
 from hybridcv.sweep.study import Study, Task
 
 ERRORS_DIR = "errors"
@@ -43,7 +46,7 @@ def task_payload(task: Task, study: Study, study_dir: str | os.PathLike,
         "task_id": task.task_id,
         "size": task.size.label,
         "spec": task.size.spec().to_dict(),
-        "train_config": study.train_config(task.size.kind).to_dict(),
+        "train_config": study.train_config(task.size.kind).settings(),
         "seeds": list(task.seeds),
         "run_ids": list(task.run_ids),
         "options": study.run_options(task.size.kind).to_record(),
@@ -52,10 +55,17 @@ def task_payload(task: Task, study: Study, study_dir: str | os.PathLike,
     }
 
 
+#: record states (:func:`hybridcv.records.record_state`) of a run that must be trained
+TO_TRAIN = ("missing", "damaged")
+
+
 def missing(study_dir: str | os.PathLike, task: Task) -> list[tuple[int, str]]:
-    """``(seed, run_id)`` of the task's runs that have no record yet."""
+    """``(seed, run_id)`` of the task's runs that have no valid record yet: none, or a damaged
+    one (which :func:`run_task` moves aside before it trains the run again)."""
+    if not (Path(study_dir) / RUNS_DIR).is_dir():
+        return list(zip(task.seeds, task.run_ids, strict=True))
     return [(s, r) for s, r in zip(task.seeds, task.run_ids, strict=True)
-            if not has_record(study_dir, r)]
+            if record_state(study_dir, r) in TO_TRAIN]
 
 
 def error_path(study_dir: str | os.PathLike, task_id: str) -> Path:
@@ -173,18 +183,35 @@ def train_task(spec: Any, config: Any, seeds: Sequence[int], options: Any,
 
 def run_task(payload: dict[str, Any],
              progress: Callable[[float], None] | None = None) -> dict[str, Any]:
-    """Train the task's missing seeds as one ensemble and write their records.
+    """Claim the task (:mod:`hybridcv.sweep.claims`), train its missing seeds as one ensemble
+    and write their records; a damaged record is moved aside (``<study>/damaged/``) first.
 
     ``progress(runs_done)`` (in-process only) is called after every epoch with the fraction of the
     task's missing runs done so far, in runs. Returns ``{"task_id", "trained", "skipped",
-    "wall_time_s", "host"}``. Raises what training raised, after writing the error file.
+    "wall_time_s", "host", "diverged", "moved_aside", "left_to"}``: ``left_to`` names the other
+    writer that holds the task (nothing was trained), else ``None``. Raises what training
+    raised, after writing the error file.
     """
     study_dir = payload["study_dir"]
     task_id = payload["task_id"]
-    todo = [(s, r) for s, r in zip(payload["seeds"], payload["run_ids"], strict=True)
-            if not has_record(study_dir, r)]
-    out = {"task_id": task_id, "trained": 0, "skipped": len(payload["seeds"]) - len(todo),
-           "wall_time_s": 0.0, "host": socket.gethostname()}
+    out: dict[str, Any] = {"task_id": task_id, "trained": 0, "skipped": 0, "wall_time_s": 0.0,
+                           "host": socket.gethostname(), "diverged": 0, "moved_aside": [],
+                           "left_to": None}
+    with claims.held(study_dir, task_id) as (mine, holder):
+        if not mine:
+            out["left_to"] = claims.describe(holder or {})
+            return out
+        return _run_claimed(payload, progress, out)
+
+
+def _run_claimed(payload: dict[str, Any], progress: Callable[[float], None] | None,
+                 out: dict[str, Any]) -> dict[str, Any]:
+    study_dir = payload["study_dir"]
+    task_id = payload["task_id"]
+    states = [(s, r, record_state(study_dir, r))
+              for s, r in zip(payload["seeds"], payload["run_ids"], strict=True)]
+    todo = [(s, r) for s, r, st in states if st in TO_TRAIN]
+    out["skipped"] = len(states) - len(todo)
     if not todo:
         clear_file(error_path(study_dir, task_id))
         return out
@@ -194,6 +221,7 @@ def run_task(payload: dict[str, Any],
         if payload.get("compile_cache"):
             enable_compile_cache(payload["compile_cache"])
         from hybridcv.models.spec import spec_from_dict
+        from hybridcv.train.guard import check_training
         from hybridcv.train.loop import TrainConfig
         from hybridcv.train.options import RunOptions
 
@@ -201,6 +229,12 @@ def run_task(payload: dict[str, Any],
         config = TrainConfig(**payload["train_config"])
         options = RunOptions.from_record(payload.get("options")).for_kind(spec.kind)
         n = len(todo)
+        check_training(spec, config, n, options)
+        for _, rid, st in states:
+            if st == "damaged":
+                dest = move_aside(study_dir, rid)
+                if dest is not None:
+                    out["moved_aside"].append(str(dest))
         if payload.get("progress_files"):
             reporter = _ProgressFile(study_dir, task_id, config.epochs, n)
 
@@ -221,6 +255,7 @@ def run_task(payload: dict[str, Any],
             rec["task_id"] = task_id
             write_record(study_dir, rec)
         out["trained"] = n
+        out["diverged"] = sum(r.get("status") == "diverged" for r in records)
         out["wall_time_s"] = time.perf_counter() - t0
         clear_file(error_path(study_dir, task_id))
         return out

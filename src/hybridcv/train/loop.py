@@ -15,6 +15,14 @@ mean exactly. Metrics per epoch come back as arrays:
 * ``min_trace``: the smallest trace of any state seen in the epoch (truncation diagnostic).
 
 The losses are the cross-entropy only; the L1 term is added to the training objective.
+
+**Divergence.** Every step checks, inside the compiled program, that the objective and the
+updated parameters are finite (one reduction over a few hundred numbers); every epoch checks its
+metrics. A run that meets a non-finite value is *diverged*: its flag in the run state
+(:attr:`RunState.ok`) turns off and from then on its updates are masked, so its parameters stay
+the last finite ones while the other seeds of the ensemble train on. :func:`train_ensemble`
+reports the epoch at which each run diverged (``-1``: never) and stops early when every run
+has. A healthy run computes exactly what it computed before (the masks select the same values).
 """
 
 from __future__ import annotations
@@ -34,6 +42,8 @@ from hybridcv.models.forward import GRADIENTS, ForwardFn, make_forward
 from hybridcv.models.network import clip_params, init_params, l1_amplitudes
 from hybridcv.models.spec import Spec
 
+#: sanity bound of the learning rate (the paper's is 1e-3; 100 already diverges in one epoch)
+MAX_LEARNING_RATE = 100.0
 EPS_PROB = 1e-7  # Keras clips probabilities to [eps, 1 - eps] inside the cross-entropy
 
 
@@ -50,8 +60,15 @@ class TrainConfig:
     #: gradient from shifted circuits only, as on hardware; hybridcv.models.param_shift): which
     #: forward function the run's driver builds (:func:`hybridcv.models.make_forward`)
     gradient: str = "autodiff"
+    #: epochs whose parameters a record keeps besides the initial (epoch 0) and final ones
+    #: (``hybridcv train --checkpoint-epochs 1,195``): sorted, each in [0, epochs]; the string
+    #: ``"last"`` stands for ``epochs``. What is *recorded*, not how the run trains: it stays out
+    #: of :meth:`to_dict` and so out of the run id
+    checkpoint_epochs: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "checkpoint_epochs",
+                           parse_epochs(self.checkpoint_epochs, self.epochs))
         if self.gradient not in GRADIENTS:
             raise ValueError(f"gradient {self.gradient!r} not in {list(GRADIENTS)}")
         check_positive_int("epochs", self.epochs)
@@ -60,13 +77,34 @@ class TrainConfig:
             v = getattr(self, name)
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
+
         if not (isinstance(self.l1, (int, float)) and math.isfinite(self.l1) and self.l1 >= 0):
             raise ValueError(f"l1 must be a finite number >= 0, got {self.l1!r}")
 
+    def check_sane(self) -> None:
+        """``ValueError`` for settings that cannot be meant (issue 13): a learning rate above
+        :data:`MAX_LEARNING_RATE`. Applied to what a user asks to train, never to stored
+        configs."""
+        if self.learning_rate > MAX_LEARNING_RATE:
+            raise ValueError(f"learning_rate {self.learning_rate:g} cannot be meant: Adam moves "
+                             "every parameter by about the learning rate per step (angles live "
+                             f"on [0, 2pi)); allowed 0 < learning_rate <= {MAX_LEARNING_RATE:g} "
+                             "(the paper: 0.001)")
+
     def to_dict(self) -> dict[str, Any]:
+        """The settings that determine a run (a record's ``train_config``, its run id)."""
         d = asdict(self)
+        del d["checkpoint_epochs"]
         if d["gradient"] == "autodiff":  # the default stays out: existing run ids are unchanged
             del d["gradient"]
+        return d
+
+    def settings(self) -> dict[str, Any]:
+        """:meth:`to_dict` plus what is recorded (``checkpoint_epochs`` when any): a study's
+        ``[train]`` table, a task's payload."""
+        d = self.to_dict()
+        if self.checkpoint_epochs:
+            d["checkpoint_epochs"] = list(self.checkpoint_epochs)
         return d
 
     def for_kind(self, kind: str) -> TrainConfig:
@@ -74,6 +112,24 @@ class TrainConfig:
         quantum layer, so a classical network trains by backpropagation (and keeps the run id
         of a plain run) whatever a study's ``gradient`` says."""
         return self if kind == "hybrid" else replace(self, gradient="autodiff")
+
+
+def parse_epochs(value: Any, epochs: int) -> tuple[int, ...]:
+    """Checkpoint epochs from ``"0,1,195,last"``, a list of ints (and ``"last"``) or ``()``:
+    sorted and unique, each in [0, ``epochs``]; ``ValueError`` naming the bad entry."""
+    if isinstance(value, str):
+        value = [v.strip() for v in value.split(",") if v.strip()]
+    out = set()
+    for v in value:
+        if v == "last":
+            v = epochs
+        elif isinstance(v, str) and v.isdigit():
+            v = int(v)
+        if isinstance(v, bool) or not isinstance(v, int | np.integer) or not 0 <= v <= epochs:
+            raise ValueError(f"checkpoint epoch {v!r}: expected an integer in [0, {epochs}] "
+                             "(the run's epochs) or 'last'")
+        out.add(int(v))
+    return tuple(sorted(out))
 
 
 class Data(NamedTuple):
@@ -87,6 +143,8 @@ class RunState(NamedTuple):
     params: Any
     opt_state: Any
     key: jax.Array
+    #: False once the run met a non-finite loss, parameter or metric (it is diverged)
+    ok: jax.Array | bool = True
 
 
 class EpochMetrics(NamedTuple):
@@ -95,6 +153,16 @@ class EpochMetrics(NamedTuple):
     val_loss: jax.Array
     val_acc: jax.Array
     min_trace: jax.Array
+
+
+class TrainResult(NamedTuple):
+    """What :func:`train_ensemble` returns (every array with the seed axis first)."""
+
+    initial_params: Any
+    state: RunState
+    metrics: dict[str, np.ndarray]
+    #: epoch -> parameters after that epoch (``config.checkpoint_epochs`` other than 0, last)
+    checkpoints: dict[int, Any]
 
 
 def cross_entropy(probs: jax.Array, labels: jax.Array) -> jax.Array:
@@ -106,6 +174,12 @@ def cross_entropy(probs: jax.Array, labels: jax.Array) -> jax.Array:
 
 def make_optimizer(config: TrainConfig) -> optax.GradientTransformation:
     return optax.adam(config.learning_rate, b1=0.9, b2=0.999, eps=config.adam_eps)
+
+
+def all_finite(*trees: Any) -> jax.Array:
+    """One boolean: every leaf of every tree is finite."""
+    leaves = [jnp.all(jnp.isfinite(x)) for t in trees for x in jax.tree_util.tree_leaves(t)]
+    return jnp.all(jnp.stack(leaves)) if leaves else jnp.asarray(True)
 
 
 class Trainer:
@@ -141,7 +215,7 @@ class Trainer:
     def init_one(self, seed_key: jax.Array) -> RunState:
         k_init, k_data = jax.random.split(seed_key)
         params = init_params(self.spec, k_init, self.a_max)
-        return RunState(params, self.optimizer.init(params), k_data)
+        return RunState(params, self.optimizer.init(params), k_data, all_finite(params))
 
     def loss(self, params, x, y, w, key) -> tuple[jax.Array, tuple[jax.Array, jax.Array]]:
         """Weighted mean cross-entropy + l1 * (sum|r| + sum|a|); aux: per-sample ce, hit, trace."""
@@ -153,19 +227,22 @@ class Trainer:
         return obj, (ce, hit, out.trace)
 
     def _step(self, carry, batch, update: jax.Array):
-        params, opt_state, key = carry
+        params, opt_state, key, ok = carry
         idx, w = batch
         key, sub = jax.random.split(key)
         x, y = self.data.x_train[idx], self.data.y_train[idx]
-        (_, (ce, hit, tr)), grads = jax.value_and_grad(self.loss, has_aux=True)(
+        (obj, (ce, hit, tr)), grads = jax.value_and_grad(self.loss, has_aux=True)(
             params, x, y, w, sub)
         updates, new_opt = self.optimizer.update(grads, opt_state, params)
         new_params = clip_params(optax.apply_updates(params, updates))
+        # a non-finite objective or update diverges the run: its updates are masked from here on
+        ok = ok & jnp.isfinite(obj) & (all_finite(new_params) | ~update)
         # ``update=False`` evaluates the untrained network with the same compiled program
+        take = update & ok
         params, opt_state = jax.tree_util.tree_map(
-            lambda a, b: jnp.where(update, a, b), (new_params, new_opt), (params, opt_state))
+            lambda a, b: jnp.where(take, a, b), (new_params, new_opt), (params, opt_state))
         stats = (jnp.sum(w * ce), jnp.sum(w * hit), jnp.min(jnp.where(w > 0, tr, jnp.inf)))
-        return (params, opt_state, key), stats
+        return (params, opt_state, key, ok), stats
 
     def _batches(self, key) -> tuple[jax.Array, jax.Array]:
         n, bs = self.data.x_train.shape[0], self.config.batch_size
@@ -184,14 +261,17 @@ class Trainer:
     def _epoch_one(self, state: RunState, update: jax.Array) -> tuple[RunState, EpochMetrics]:
         key, k_perm = jax.random.split(state.key)
         idx, w = self._batches(k_perm)
-        (params, opt_state, key), (ce_sum, hit_sum, tr_min) = jax.lax.scan(
-            lambda c, b: self._step(c, b, update), (state.params, state.opt_state, key), (idx, w))
+        ok0 = jnp.asarray(state.ok, bool)
+        (params, opt_state, key, ok), (ce_sum, hit_sum, tr_min) = jax.lax.scan(
+            lambda c, b: self._step(c, b, update), (state.params, state.opt_state, key, ok0),
+            (idx, w))
         n = self.data.x_train.shape[0]
         vl, va, vt = self._eval_set(params, self.data.x_val, self.data.y_val)
         metrics = EpochMetrics(jnp.sum(ce_sum) / n, jnp.sum(hit_sum) / n, vl, va,
                                jnp.minimum(jnp.min(tr_min), vt))
+        ok = ok & all_finite(metrics)
         key = jnp.where(update, key, state.key)
-        return RunState(params, opt_state, key), metrics
+        return RunState(params, opt_state, key, ok), metrics
 
     # ---- driving an ensemble -----------------------------------------------------------
     def init(self, seeds: list[int]) -> RunState:
@@ -203,6 +283,12 @@ class Trainer:
         from the epoch program run without updates (no second compilation)."""
         return self._epoch(state, jnp.asarray(False))[1]
 
+    def evaluate_state(self, state: RunState) -> tuple[RunState, EpochMetrics]:
+        """:meth:`evaluate`, and the state with :attr:`RunState.ok` off for every seed whose
+        current network is already non-finite (diverged before any update)."""
+        checked, metrics = self._epoch(state, jnp.asarray(False))
+        return state._replace(ok=checked.ok), metrics
+
     def epoch(self, state: RunState) -> tuple[RunState, EpochMetrics]:
         """One compiled epoch for every seed of the ensemble at once."""
         return self._epoch(state, jnp.asarray(True))
@@ -211,22 +297,45 @@ class Trainer:
 def train_ensemble(spec: Spec, config: TrainConfig, data: Data, seeds: list[int],
                    a_max: float | None = None, progress: Callable | None = None,
                    forward: ForwardFn | None = None, param_noise: Callable | None = None
-                   ) -> tuple[Any, RunState, dict[str, np.ndarray]]:
+                   ) -> TrainResult:
     """Train one vmapped program over ``seeds`` (``forward``, ``param_noise``: see
     :class:`Trainer`).
 
-    Returns the initial parameters, the final run state and the metrics, arrays of shape
-    ``(n_seeds, epochs + 1)`` (index 0 = untrained). ``progress(epoch, metrics)`` is called after
-    each epoch with that epoch's metrics (numpy, one value per seed)."""
+    Returns a :class:`TrainResult`: the initial parameters, the final run state, the metrics
+    (arrays of shape ``(n_seeds, epochs + 1)``, index 0 = untrained) and the parameters after
+    each of ``config.checkpoint_epochs`` other than 0 and the last. The metrics hold
+    ``"diverged_epoch"`` too, of shape ``(n_seeds,)``: the first epoch at which a run met a
+    non-finite value (``-1``: never; the metrics of a diverged run from that epoch on are not
+    meaningful). When every run has diverged the remaining epochs are skipped (their metrics are
+    NaN, their checkpoints absent). ``progress(epoch,
+    metrics)`` is called after each epoch with that epoch's metrics (numpy, one value per
+    seed)."""
     trainer = Trainer(spec, config, data, a_max, forward=forward, param_noise=param_noise)
     state = trainer.init(list(seeds))
     initial_params = state.params
-    history = [trainer.evaluate(state)]
+    state, m0 = trainer.evaluate_state(state)
+    history = [m0]
+    diverged = np.where(np.asarray(state.ok), -1, 0)
+    keep = set(config.checkpoint_epochs) - {0, config.epochs}
+    checkpoints = {}
     for ep in range(1, config.epochs + 1):
+        if (diverged >= 0).all():
+            break
         state, m = trainer.epoch(state)
         history.append(m)
+        ok = np.asarray(state.ok)
+        diverged = np.where((diverged < 0) & ~ok, ep, diverged)
+        if ep in keep:
+            checkpoints[ep] = state.params
         if progress is not None:
             progress(ep, EpochMetrics(*(np.asarray(v) for v in m)))
     stacked = {f: np.stack([np.asarray(getattr(h, f)) for h in history], axis=1)
                for f in EpochMetrics._fields}
-    return initial_params, state, stacked
+    missing = config.epochs + 1 - len(history)
+    if missing:
+        stacked = {f: np.concatenate([v, np.full((v.shape[0], missing), np.nan, v.dtype)], 1)
+                   for f, v in stacked.items()}
+        if progress is not None:
+            progress(config.epochs, EpochMetrics(*(v[:, -1] for v in stacked.values())))
+    stacked["diverged_epoch"] = diverged
+    return TrainResult(initial_params, state, stacked, checkpoints)

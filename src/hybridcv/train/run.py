@@ -3,8 +3,11 @@ of :mod:`hybridcv.records`).
 
 A record holds everything needed to reproduce, analyse and reload a run: the spec, the training
 config, the seed, the run options, the resolved a_max, per-epoch metrics (index 0 = untrained),
-the summary statistics, the initial and final parameters, wall time, device and library
-versions.
+the summary statistics, the initial and final parameters (and those of any checkpoint epoch,
+``"checkpoints": {"195": ...}``), wall time, device and library versions, and its status:
+``ok``, or ``diverged`` with the epoch (the run met a non-finite loss or parameter;
+:func:`hybridcv.records.mark_diverged` says what such a record holds; it keeps only the
+checkpoints before that epoch).
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from hybridcv.models.spec import HybridSpec, Spec
 from hybridcv.records import (
     RECORD_VERSION,
     device_name,
+    mark_diverged,
     record_run_id,
     tree_to_lists,
     versions,
@@ -69,9 +73,9 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
     if forward is None:
         forward = options.forward(spec, a_max, config.gradient)
     t0 = time.perf_counter()
-    initial_params, state, metrics = train_ensemble(spec, config, data, list(seeds), a_max,
-                                                    progress, forward=forward,
-                                                    param_noise=param_noise)
+    initial_params, state, metrics, checkpoints = train_ensemble(
+        spec, config, data, list(seeds), a_max, progress, forward=forward,
+        param_noise=param_noise)
     jax.block_until_ready(state.params)
     wall = time.perf_counter() - t0
     common = {
@@ -87,13 +91,16 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
         "versions": versions(),
         "options": options.to_record(),
     }
+    diverged = metrics.pop("diverged_epoch")
     records = []
     for i, seed in enumerate(seeds):
         m = {k: v[i].astype(float).tolist() for k, v in metrics.items()}
         val = np.asarray(m["val_acc"])
-        records.append({
+        rec = {
             **common,
             "seed": int(seed),
+            "status": "ok",
+            "diverged_epoch": None,
             "metrics": m,
             "max_val_acc": float(val.max()),
             "argmax_val_epoch": int(val.argmax()),
@@ -102,6 +109,15 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
             "min_trace": float(np.min(m["min_trace"])),
             "initial_params": tree_to_lists(_seed_slice(initial_params, i)),
             "params": tree_to_lists(_seed_slice(state.params, i)),
-        })
-        records[-1]["run_id"] = record_run_id(records[-1])
+        }
+        if checkpoints:
+            kept = {ep: p for ep, p in sorted(checkpoints.items())
+                    if diverged[i] < 0 or ep < diverged[i]}
+            if kept:
+                rec["checkpoints"] = {str(ep): tree_to_lists(_seed_slice(p, i))
+                                      for ep, p in kept.items()}
+        if diverged[i] >= 0:  # null summaries and metrics from that epoch on: strict JSON
+            mark_diverged(rec, int(diverged[i]))
+        rec["run_id"] = record_run_id(rec)
+        records.append(rec)
     return records

@@ -1,0 +1,69 @@
+"""The size and memory guard (hybridcv.fock.memory): exact state sizes, the estimates' terms,
+the limit from $HYBRIDCV_MEMORY_LIMIT, and refusals that name the numbers."""
+
+from __future__ import annotations
+
+import pytest
+
+from hybridcv.fock.memory import (
+    MAX_STATE_ELEMENTS,
+    SizeError,
+    check_memory,
+    check_state_size,
+    format_bytes,
+    network_gates,
+    simulate_bytes,
+    state_elements,
+    training_bytes,
+)
+from hybridcv.io import available_memory, parse_bytes
+
+
+def test_state_sizes_are_exact_integers():
+    assert state_elements(2, 11) == 121
+    assert state_elements(4, 11, batch=32) == 32 * 14641
+    assert state_elements(2, 5, mixed=True) == 5**4
+    assert state_elements(30, 11) == 11**30  # no overflow
+
+
+def test_estimates_count_states_and_gates():
+    # 4 copies of a 2-mode ket at cutoff 10 (complex64) + 1 one-mode gate of 10 x 10
+    assert simulate_bytes(2, 10, "complex64", n_single=1) == 4 * 100 * 8 + 100 * 8
+    assert simulate_bytes(2, 10, "complex128", n_single=1) == 2 * (4 * 100 * 8 + 100 * 8)
+    # network A (M=2, L=1): encoding 6 + layer 10 one-mode gates, 2 beamsplitters
+    assert network_gates(2, 1) == (16, 2)
+    one = training_bytes(2, 1, 11, batch=32, ensemble=1)
+    assert training_bytes(2, 1, 11, batch=32, ensemble=10) == 10 * one
+    assert one > (16 + 2 + 4) * 32 * 121 * 8  # at least the autodiff states
+
+
+def test_the_limit_comes_from_the_environment(monkeypatch):
+    monkeypatch.setenv("HYBRIDCV_MEMORY_LIMIT", "512M")
+    assert available_memory() == (512 * 2**20, "$HYBRIDCV_MEMORY_LIMIT")
+    check_memory(512 * 2**20, "fits")
+    with pytest.raises(SizeError, match=r"^big needs about 1.0 GiB of memory, but 512.0 MiB is "
+                                        r"available \(\$HYBRIDCV_MEMORY_LIMIT\)"):
+        check_memory(2**30, "big")
+    monkeypatch.setenv("HYBRIDCV_MEMORY_LIMIT", "off")
+    assert available_memory()[0] is None
+    check_memory(10**30, "anything")  # the guard is off
+    monkeypatch.setenv("HYBRIDCV_MEMORY_LIMIT", "lots")
+    with pytest.raises(ValueError, match="HYBRIDCV_MEMORY_LIMIT='lots'"):
+        available_memory()
+    monkeypatch.delenv("HYBRIDCV_MEMORY_LIMIT")
+    n, where = available_memory()
+    assert where == "MemAvailable in /proc/meminfo" and n > 0
+
+
+def test_parse_bytes_and_format_bytes():
+    assert parse_bytes("8G") == 8 * 2**30 and parse_bytes("1.5GiB") == 3 * 2**29
+    assert parse_bytes("1000") == 1000 and parse_bytes("64k") == 65536
+    assert format_bytes(1536) == "1.5 KiB" and format_bytes(100) == "100 B"
+
+
+def test_a_state_no_machine_holds_is_refused_even_with_the_guard_off(monkeypatch):
+    monkeypatch.setenv("HYBRIDCV_MEMORY_LIMIT", "off")
+    check_state_size(12, 10)  # 10^12 amplitudes: below the bound
+    assert MAX_STATE_ELEMENTS < 11**12
+    with pytest.raises(SizeError, match=r"30 modes at cutoff 11 is a state of 11\^30"):
+        check_state_size(30, 11, what="simulate")
