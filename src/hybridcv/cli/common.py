@@ -1,6 +1,17 @@
-"""Shared CLI pieces: the network, training, run-option and executor flags, and running a
+"""Shared CLI pieces: the network, training, run-option and executor flags, running a
 command's study (every training command is a study: resumable, distributable, with every run
-option)."""
+option), and the one vocabulary of outputs every command speaks:
+
+``--output/-o``  where a command writes its files; every command that writes files has a
+                 default (shown in its ``--help``), so none requires it. ``--out`` is kept as a
+                 hidden alias of the same flag (:func:`add_output_arg`).
+``--json``       the command's result as one JSON object on stdout (strict JSON: an undefined
+                 number is ``null``), nothing else on stdout (:func:`add_result_args`,
+                 :func:`emit`).
+``--quiet/-q``   nothing on stdout and no progress or notes on stderr: only warnings and errors.
+progress         a bar when stderr is a terminal, plain periodic lines when it is redirected
+                 (:mod:`hybridcv.sweep.progress`), nothing with ``-q``.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +21,73 @@ from pathlib import Path
 from typing import Any
 
 
+# ---- the output vocabulary -------------------------------------------------------------------
+def add_output_arg(p: argparse.ArgumentParser | Any, help: str, *, default: Any = None,
+                   metavar: str = "DIR", required: bool = False) -> None:
+    """``--output/-o`` (``dest="output"``) with ``--out`` as a hidden alias of it, so command
+    lines written before the flags were unified keep working. ``help`` names the default."""
+    p.add_argument("--output", "-o", dest="output", metavar=metavar, default=default,
+                   required=required, help=help)
+    p.add_argument("--out", dest="output", metavar=metavar, default=argparse.SUPPRESS,
+                   help=argparse.SUPPRESS)
+
+
+def add_result_args(p: argparse.ArgumentParser,
+                    json_help: str = "print the result as one JSON object on stdout "
+                                     "(nothing else goes to stdout)",
+                    quiet_help: str = "print nothing but warnings and errors (no result, no "
+                                      "progress, no notes)") -> None:
+    """``--json`` and ``--quiet/-q`` (one or the other) of a command that prints a result."""
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--json", action="store_true", help=json_help)
+    g.add_argument("--quiet", "-q", action="store_true", help=quiet_help)
+
+
+def is_quiet(args: argparse.Namespace) -> bool:
+    """Whether ``--quiet`` was given."""
+    return bool(getattr(args, "quiet", False))
+
+
+def wants_json(args: argparse.Namespace) -> bool:
+    """Whether ``--json`` was given."""
+    return bool(getattr(args, "json", False))
+
+
+def emit(args: argparse.Namespace, text: str | None, data: Any, what: str = "the result"
+         ) -> None:
+    """Print a command's result: ``data`` as strict JSON with ``--json`` (NaN and inf as
+    ``null``), nothing with ``--quiet``, else ``text`` (when not ``None``)."""
+    if is_quiet(args):
+        return
+    if wants_json(args):
+        from hybridcv.io import dumps_json, json_safe
+
+        print(dumps_json(json_safe(data), indent=2, what=what))
+    elif text is not None:
+        print(text)
+
+
+def say(args: argparse.Namespace, text: str) -> None:
+    """A line of the human-readable result on stdout: not with ``--json`` (the JSON object is
+    the whole of stdout) nor with ``--quiet``."""
+    if not (is_quiet(args) or wants_json(args)):
+        print(text)
+
+
+def note(args: argparse.Namespace, text: str) -> None:
+    """An informational line on stderr (what a command is about to do, what it skipped); not
+    with ``--quiet``."""
+    if not is_quiet(args):
+        print(text, file=sys.stderr)
+
+
+def progress_of(args: argparse.Namespace) -> bool | None:
+    """The progress form of a command (:func:`hybridcv.sweep.progress.progress_mode`): nothing
+    with ``--quiet``, else a bar on a terminal and plain lines when stderr is redirected."""
+    return False if is_quiet(args) else None
+
+
+# ---- networks and training -------------------------------------------------------------------
 def add_network_args(p: argparse.ArgumentParser, kind: bool = True) -> None:
     """``--kind --modes --layers --cutoff --a-max --encoding-order`` and related options."""
     if kind:
@@ -26,16 +104,20 @@ def add_network_args(p: argparse.ArgumentParser, kind: bool = True) -> None:
                    help="CV amplitude init: uniform on [0, a_max] (paper) or constant a_max")
     p.add_argument("--classical-input", default="relu", choices=["relu", "linear"],
                    help="activation after the classical input layer (paper: relu)")
-    p.add_argument("--dtype", default="complex64", choices=["complex64", "complex128"])
+    p.add_argument("--dtype", default="complex64", choices=["complex64", "complex128"],
+                   help="complex dtype of the hybrid's Fock states (default complex64; "
+                        "complex128 trains with 64-bit JAX)")
 
 
 def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 10) -> None:
     """``--seeds --first-seed --epochs --lr --batch-size --l1 --gradient``."""
     p.add_argument("--seeds", type=int, default=seeds, help=f"number of seeds (default {seeds})")
-    p.add_argument("--first-seed", type=int, default=0, help="seeds are first..first+N-1")
+    p.add_argument("--first-seed", type=int, default=0,
+                   help="seeds are FIRST..FIRST+N-1 (default 0)")
     p.add_argument("--epochs", type=int, default=epochs, help=f"epochs (default {epochs})")
     p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
-    p.add_argument("--batch-size", type=int, default=32)
+    p.add_argument("--batch-size", type=int, default=32,
+                   help="minibatch size (default 32)")
     p.add_argument("--l1", type=float, default=0.01,
                    help="L1 coefficient on CV-layer r and a (default 0.01)")
     p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
@@ -241,10 +323,12 @@ def slurm_of(args: argparse.Namespace):
                         prologue=tuple(args.job_prologue), extra=tuple(args.job_extra))
 
 
-def run_study_args(study: Any, args: argparse.Namespace, progress: bool | None,
+def run_study_args(study: Any, args: argparse.Namespace, progress: bool | str | None,
                    force: bool | str = False) -> Any:
     """Run (or resume) ``study`` into its output folder with the executor flags; the plan and
-    the outcome go to stderr. Returns the :class:`~hybridcv.sweep.progress.SweepResult`."""
+    the outcome go to stderr (not with ``--quiet``; failed tasks always), the progress in the
+    form ``progress`` asks (:func:`hybridcv.sweep.progress.progress_mode`). Returns the
+    :class:`~hybridcv.sweep.progress.SweepResult`."""
     from hybridcv.sweep.executors import parse_shard, run_study
     from hybridcv.sweep.worker import default_compile_cache
 
@@ -254,20 +338,20 @@ def run_study_args(study: Any, args: argparse.Namespace, progress: bool | None,
     compile_cache = default_compile_cache() if args.compile_cache else None
 
     def on_plan(plan: Any) -> None:
-        print(f"hybridcv: study {study.name!r} -> {study.output}: {plan.n_missing} runs to "
-              f"train in {len(plan.todo)} tasks ({executor} executor)", file=sys.stderr)
+        note(args, f"hybridcv: study {study.name!r} -> {study.output}: {plan.n_missing} runs "
+                   f"to train in {len(plan.todo)} tasks ({executor} executor)")
         for line in plan.notes():
-            print(f"hybridcv: {line}", file=sys.stderr)
+            note(args, f"hybridcv: {line}")
 
     result = run_study(study, study.output, executor=executor, workers=args.workers,
                        scheduler=args.scheduler, scheduler_file=args.scheduler_file,
                        slurm=slurm, shard=shard, progress=progress,
                        compile_cache=compile_cache, force=force, on_plan=on_plan)
-    print(f"hybridcv: {format_result(result)}", file=sys.stderr)
+    note(args, f"hybridcv: {format_result(result)}")
     for tid, msg in result.failed:
         print(f"  failed: {tid}: {msg}", file=sys.stderr)
     for path in result.moved_aside:
-        print(f"  damaged record moved aside (kept): {path}", file=sys.stderr)
+        note(args, f"  damaged record moved aside (kept): {path}")
     if result.failed:
         print(f"hybridcv: see 'hybridcv sweep status {study.output}'; run again to retry",
               file=sys.stderr)

@@ -19,11 +19,15 @@ from hybridcv.cli.common import (
     add_beyond_args,
     add_epoch_arg,
     add_executor_args,
+    add_output_arg,
+    add_result_args,
     add_train_args,
     check_epoch_kept,
     config_from_args,
     diverged_outcome,
+    emit,
     options_from_args,
+    progress_of,
     run_study_args,
     seeds_from_args,
     study_records,
@@ -34,13 +38,14 @@ HELP = """\
 Train network A (hybrid, 2 modes, 1 CV layer, cutoff 11, 120 parameters) and network B
 (classical 8-10-2-4, 124 parameters) over --seeds seeds each, print the comparison table and
 write records, table (compare.md, compare.json) and figures (accuracy curves, output
-activations) into --out. About 2 minutes on a 2-core laptop CPU. --out is a study folder:
-running the command again skips the runs already there.
+activations) into --output (default ./hybridcv-compare). About 2 minutes on a 2-core laptop
+CPU. The output is a study folder: running the command again skips the runs already there.
+--json prints compare.json's content (and the files written) instead of the table.
 
 examples:
   hybridcv compare                           # 10 seeds x 200 epochs each, into ./hybridcv-compare
-  hybridcv compare --seeds 3 --epochs 50 --out /tmp/quick
-  hybridcv compare --loss 0.8 --shots 100 --train-noise-bits 6 --out /tmp/lossy
+  hybridcv compare --seeds 3 --epochs 50 -o /tmp/quick
+  hybridcv compare --loss 0.8 --shots 100 --train-noise-bits 6 -o /tmp/lossy
   hybridcv compare --workers 2                # the two networks on a Dask LocalCluster
   hybridcv compare --checkpoint-epochs 195 --epoch 195   # Fig. 2c/d at the paper's epoch 195
 
@@ -59,10 +64,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--a-max", type=float, default=None,
                    help="network A's a_max (default: trace-threshold search)")
     add_beyond_args(p)
-    p.add_argument("--out", default="hybridcv-compare", help="output folder")
-    p.add_argument("--no-figures", action="store_true")
+    add_output_arg(p, "output (study) folder (default ./hybridcv-compare)",
+                   default="hybridcv-compare")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the figures (accuracy curves, output activations)")
     add_epoch_arg(p)
-    p.add_argument("--quiet", action="store_true")
+    add_result_args(p)
     add_executor_args(p)
     p.set_defaults(func=run)
 
@@ -77,12 +84,12 @@ def run(args: argparse.Namespace) -> int:
     seeds = seeds_from_args(args)
     check_epoch_kept(args.epoch, config_from_args(args))
     options = options_from_args(args)
-    out = check_output_dir(args.out)  # created by the run, after every check of its plan
+    out = check_output_dir(args.output)  # created by the run, after every check of its plan
     study = configure("compare", packaged_only=True, output=out, seeds=seeds,
                       train=train_settings(args),
                       hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max},
                       beyond=options.to_record())
-    result = run_study_args(study, args, progress=not args.quiet, force="same-name")
+    result = run_study_args(study, args, progress=progress_of(args), force="same-name")
     if not result.ok:
         return 1
     records = study_records(study)
@@ -101,17 +108,24 @@ def run(args: argparse.Namespace) -> int:
             "B: classical 8-10-2-4": network_summary(rec_b)}
     svm = svm_baseline()
     table = format_table(rows, svm)
-    print(table)
-    print(f"network A: a_max = {rec_a[0]['a_max']:.4f}, minimum trace seen "
-          f"{min(r['min_trace'] for r in rec_a):.4f}")
+    a_max, min_trace = rec_a[0]["a_max"], min(r["min_trace"] for r in rec_a)
+    summary = json_safe({"networks": rows, "svm": svm, "epochs": args.epochs, "seeds": seeds})
     (out / "compare.md").write_text(table + "\n")
-    write_json_atomic(out / "compare.json", json_safe({"networks": rows, "svm": svm,
-                                                       "epochs": args.epochs, "seeds": seeds}))
+    write_json_atomic(out / "compare.json", summary)
+    figures = []
     if not args.no_figures:
         from hybridcv.cli.train_cmd import write_run_figures
 
         paths = write_run_figures([("A hybrid", rec_a), ("B classical", rec_b)], out,
                                   args.epoch)
-        print(f"figures: {', '.join(str(p) for p in paths if p.suffix == '.png')}")
-    print(f"records: {out / 'runs'}")
+        figures = [str(p) for p in paths if p.suffix == ".png"]
+    lines = [table, f"network A: a_max = {a_max:.4f}, minimum trace seen {min_trace:.4f}"]
+    if figures:
+        lines.append(f"figures: {', '.join(figures)}")
+    lines.append(f"records: {out / 'runs'}")
+    emit(args, "\n".join(lines),
+         {**summary, "a_max": a_max, "min_trace": min_trace, "output": str(out),
+          "table": str(out / "compare.md"), "json": str(out / "compare.json"),
+          "figures": figures, "records": str(out / "runs"), "study": result.to_dict()},
+         what="the compare result")
     return 0

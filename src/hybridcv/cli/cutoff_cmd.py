@@ -13,9 +13,13 @@ import argparse
 from hybridcv.cli.common import (
     add_beyond_args,
     add_executor_args,
+    add_output_arg,
+    add_result_args,
     add_train_args,
     diverged_outcome,
+    emit,
     options_from_args,
+    progress_of,
     run_study_args,
     seeds_from_args,
     study_records,
@@ -25,23 +29,25 @@ from hybridcv.cli.common import (
 HELP = """\
 Train network A (hybrid, 2 modes, 1 CV layer, 120 parameters) at every Fock cutoff of --cutoffs
 over --seeds seeds (one compiled ensemble per cutoff, each with its own a_max from the
-trace-threshold search), and write into --out:
+trace-threshold search), and write into --output (default ./hybridcv-cutoff-study):
 
   cutoff_study.csv          one row per run: cutoff, seed, a_max, max/final validation accuracy,
                             minimum trace, trained max |r| and its squeezing 10 log10(e^{2r}) dB
   cutoff_summary.csv / .md  per cutoff: mean ± sd (and min/max) of those columns
   cutoff_study.png / .svg   the four quantities against the cutoff
   runs/<run_id>.json        the ordinary training records (reusable by 'hybridcv report');
-                            --out is a study folder: running the command again skips them
+                            the output is a study folder: running the command again skips
+                            them
 
 The paper attributes the loss of the hybrid advantage above 316 parameters to the cutoff of 5 it
 could afford for large networks (SI); this study measures how network A depends on the cutoff.
 
 examples:
   hybridcv cutoff-study                                   # cutoffs 3..11, 3 seeds, 200 epochs
-  hybridcv cutoff-study --cutoffs 3,5,8 --seeds 2 --epochs 50 --out /tmp/cutoffs
-  hybridcv cutoff-study --cutoffs 4-9 --out runs/cutoffs --workers 2
-  hybridcv cutoff-study --cutoffs 5,8,11 --loss 0.9 --out runs/cutoffs-lossy
+  hybridcv cutoff-study --cutoffs 3,5,8 --seeds 2 --epochs 50 -o /tmp/cutoffs
+  hybridcv cutoff-study --cutoffs 4-9 -o runs/cutoffs --workers 2
+  hybridcv cutoff-study --cutoffs 5,8,11 --loss 0.9 -o runs/cutoffs-lossy
+  hybridcv cutoff-study --cutoffs 3,5 --seeds 2 --epochs 20 --json   # the summary as JSON
 """
 
 
@@ -77,9 +83,11 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cutoffs", default="3-11", help="cutoffs, e.g. 3-11 or 3,5,8 (default 3-11)")
     add_train_args(p, seeds=3)
     add_beyond_args(p)
-    p.add_argument("--out", default="hybridcv-cutoff-study", help="output folder")
-    p.add_argument("--no-figures", action="store_true")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_output_arg(p, "output (study) folder (default ./hybridcv-cutoff-study)",
+                   default="hybridcv-cutoff-study")
+    p.add_argument("--no-figures", action="store_true",
+                   help="skip the figure (cutoff_study.png/.svg)")
+    add_result_args(p)
     add_executor_args(p)
     p.set_defaults(func=run)
 
@@ -98,11 +106,11 @@ def run(args: argparse.Namespace) -> int:
     cutoffs = parse_cutoffs(args.cutoffs)
     seeds = seeds_from_args(args)
     options = options_from_args(args)
-    out = check_output_dir(args.out)  # created by the run, after every check of its plan
+    out = check_output_dir(args.output)  # created by the run, after every check of its plan
     study = configure("cutoff-study", packaged_only=True, output=out, seeds=seeds,
                       train=train_settings(args),
                       hybrid={"cutoffs": cutoffs}, beyond=options.to_record())
-    result = run_study_args(study, args, progress=not args.quiet, force="same-name")
+    result = run_study_args(study, args, progress=progress_of(args), force="same-name")
     if not result.ok:
         return 1
     records = study_records(study)
@@ -117,9 +125,14 @@ def run(args: argparse.Namespace) -> int:
     write_csv(summary, out / "cutoff_summary.csv")
     table = format_summary(summary)
     (out / "cutoff_summary.md").write_text(table + "\n")
-    print(table)
+    figures = []
     if not args.no_figures:
-        paths = cutoff_figure(rows, out / "cutoff_study")
-        print(f"figure: {', '.join(str(p) for p in paths)}")
-    print(f"table: {out / 'cutoff_study.csv'}; records: {out / 'runs'}")
+        figures = [str(p) for p in cutoff_figure(rows, out / "cutoff_study")]
+    lines = [table] + ([f"figure: {', '.join(figures)}"] if figures else [])
+    lines.append(f"table: {out / 'cutoff_study.csv'}; records: {out / 'runs'}")
+    emit(args, "\n".join(lines),
+         {"cutoffs": cutoffs, "seeds": seeds, "summary": summary, "output": str(out),
+          "table": str(out / "cutoff_study.csv"), "summary_table": str(out / "cutoff_summary.csv"),
+          "figures": figures, "records": str(out / "runs"), "study": result.to_dict()},
+         what="the cutoff-study result")
     return 0

@@ -3,8 +3,9 @@
 Loads the run records of a run or study folder; :mod:`hybridcv.noise.select` picks one trained
 network per kind (hybrid, classical) and plans the curves, each evaluated over an ENOB grid x
 noise draws (:func:`hybridcv.noise.robustness_curve`); this command writes the table, a JSON
-summary of the near-ideal bits and the figures (Fig. 4a, and Fig. 4b with ``--per-gate``). JAX,
-matplotlib and tqdm are imported inside :func:`run`.
+summary of the near-ideal bits and the figures (Fig. 4a, and Fig. 4b with ``--per-gate``). JAX
+and matplotlib are imported inside :func:`run`; progress (a bar on a terminal, plain lines in a
+log) is :class:`hybridcv.sweep.progress.ProgressBar`.
 """
 
 from __future__ import annotations
@@ -12,11 +13,17 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import sys
 from pathlib import Path
 from typing import Any
 
-from hybridcv.cli.common import add_epoch_arg
+from hybridcv.cli.common import (
+    add_epoch_arg,
+    add_output_arg,
+    add_result_args,
+    emit,
+    note,
+    progress_of,
+)
 
 NAME = "noise"
 #: kept in step with :data:`hybridcv.noise.select.SELECTIONS` / ``RANK_KEYS`` (the parser is
@@ -61,7 +68,7 @@ ENOB as a distribution (--distribution):
   (mean, sd, median, range; curves that never reach the threshold are counted, not averaged)
   and drawn as violins (fig4c_enob_distribution). Cost: networks x seeds x groups curves.
 
-outputs (in --out, default RUN_OR_STUDY_DIR/noise; for a bundle NAME.jsonl.gz ./NAME-noise):
+outputs (in --output, default RUN_OR_STUDY_DIR/noise; for a bundle NAME.jsonl.gz ./NAME-noise):
   {CURVES_CSV}    kind, group, bits, mean and SD of validation and training accuracy, ...
   {DRAWS_CSV}     the same per noise draw
   {SUMMARY_JSON}  near-ideal bits per curve (val and train) with their spread, the paper's values
@@ -74,7 +81,8 @@ examples:
   hybridcv noise studies/net_a --per-gate           # also Fig. 4b (best hybrid, per gate group)
   hybridcv noise studies/all --modes 2 --layers 1 --group squeezing --draws 20
   hybridcv noise data/studies/paper.jsonl.gz --modes 2 --layers 1 --cutoff 5 --distribution \
-      --per-gate --noise-seeds 3 --out /tmp/enob   # every well-trained network A, 3 seeds
+      --per-gate --noise-seeds 3 -o /tmp/enob   # every well-trained network A, 3 seeds
+  hybridcv noise studies/net_a --json               # the near-ideal bits as JSON on stdout
 
 exit status: 0 success, 2 bad input (bits <= 0, unknown group, no trained record)."""
 
@@ -127,17 +135,18 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    "one network per kind")
     p.add_argument("--noise-seeds", type=int, default=3, metavar="N",
                    help="with --distribution: noise seeds 0..N-1 per network (default: 3)")
-    p.add_argument("--out", metavar="DIR", help="output folder (default: RUN_OR_STUDY_DIR/noise; "
-                   "./NAME-noise for a bundle NAME.jsonl.gz)")
+    add_output_arg(p, "output folder (default: RUN_OR_STUDY_DIR/noise; ./NAME-noise for a "
+                      "bundle NAME.jsonl.gz)")
     p.add_argument("--no-figures", action="store_true", help="write the tables only")
-    p.add_argument("--quiet", "-q", action="store_true", help="no progress bar")
+    add_result_args(p, json_help="print the near-ideal bits of every curve (or with "
+                                 "--distribution the summary) and the files written as JSON")
     p.set_defaults(func=run)
     return p
 
 
 # ---- the command ---------------------------------------------------------------------------
 def default_output(source: str | Path) -> Path:
-    """Where the results go without --out: ``DIR/noise`` for a study or run folder,
+    """Where the results go without --output: ``DIR/noise`` for a study or run folder,
     ``./NAME-noise`` for a records bundle ``NAME.jsonl.gz`` (a file holds no folder);
     ``hybridcv report`` looks there too."""
     from hybridcv.records import BUNDLE_SUFFIX, is_bundle
@@ -182,40 +191,46 @@ def run(args: argparse.Namespace) -> int:
     jobs, notes = plan_curves(by_kind, args.group, args.per_gate, args.select)
     if not jobs:
         raise ValueError(f"nothing to compute: {'; '.join(notes)}")
-    out_dir = ensure_writable_dir(args.out or default_output(args.folder))
+    out_dir = ensure_writable_dir(args.output or default_output(args.folder))
     for n in notes:
-        print(f"hybridcv noise: {n}", file=sys.stderr)
+        note(args, f"hybridcv noise: {n}")
 
     import jax
-    from tqdm import tqdm
 
     from hybridcv.noise.select import curve_of
+    from hybridcv.sweep.progress import ProgressBar
     from hybridcv.train.run import paper_data
 
     data = paper_data()
     key = jax.random.PRNGKey(args.seed)
     curves, entries = {"4a": [], "4b": []}, []
-    bar = tqdm(jobs, desc="noise", unit="curve", file=sys.stderr, disable=args.quiet)
-    for job in bar:
-        bar.set_postfix_str(f"{job.kind}/{job.group}")
-        rec = select_record(by_kind[job.kind], job.selection, args.rank_by)
-        curve, entry = curve_of(job, rec, data, key, bits, args.draws, args.other_bits,
-                                common_noise=not args.independent_draws,
-                                bits_chunk=args.bits_chunk or "auto", rank_by=args.rank_by)
-        curves[job.figure].append(curve)
-        entries.append(entry)
-    bar.close()
+    bar = ProgressBar(len(jobs), 0, progress_of(args), desc="noise", unit="curve")
+    try:
+        for i, job in enumerate(jobs):
+            bar.set(i, f"{job.kind}/{job.group}")
+            rec = select_record(by_kind[job.kind], job.selection, args.rank_by)
+            curve, entry = curve_of(job, rec, data, key, bits, args.draws, args.other_bits,
+                                    common_noise=not args.independent_draws,
+                                    bits_chunk=args.bits_chunk or "auto", rank_by=args.rank_by)
+            curves[job.figure].append(curve)
+            entries.append(entry)
+            bar.done(i + 1, f"{job.kind}/{job.group}")
+    finally:
+        bar.close()
     written = _write_outputs(args, out_dir, bits, curves, entries)
+    lines = []
     for e in entries:
         ni = e["near_ideal"]["val"]
         spread = "" if ni["sd"] is None else f" (sd {ni['sd']:.2f} over draws)"
         value = "not reached" if ni["bits"] is None else f"{ni['bits']:.2f} bits{spread}"
         paper = e["paper_near_ideal_bits"]
-        print(f"Fig. {e['figure']} {e['kind']:9s} {e['group']:14s} clean val "
-              f"{e['clean_val_acc']:.3f}  near ideal (val): {value}"
-              + (f"  [paper {paper}]" if paper is not None else ""))
-    for p in written:
-        print(f"wrote {p}")
+        lines.append(f"Fig. {e['figure']} {e['kind']:9s} {e['group']:14s} clean val "
+                     f"{e['clean_val_acc']:.3f}  near ideal (val): {value}"
+                     + (f"  [paper {paper}]" if paper is not None else ""))
+    lines += [f"wrote {p}" for p in written]
+    emit(args, "\n".join(lines), {"folder": str(args.folder), "output": str(out_dir),
+                                  "curves": entries, "files": [str(p) for p in written]},
+         what="the noise result")
     return 0
 
 
@@ -273,26 +288,29 @@ def _run_distribution(args: argparse.Namespace, bits: Any) -> int:
         w = well_trained(recs)
         if w:
             good[kind] = w
-        print(f"hybridcv noise: {kind}: {len(w)} of {len(recs)} networks well trained "
-              "(max validation accuracy > 0.72)", file=sys.stderr)
+        note(args, f"hybridcv noise: {kind}: {len(w)} of {len(recs)} networks well trained "
+                   "(max validation accuracy > 0.72)")
     if not good:
         raise ValueError("no well-trained network (max validation accuracy > 0.72) to evaluate")
     jobs = distribution_jobs(good, per_gate=args.per_gate)
-    out_dir = ensure_writable_dir(args.out or default_output(args.folder))
+    out_dir = ensure_writable_dir(args.output or default_output(args.folder))
     seeds = list(range(args.noise_seeds))
 
-    from tqdm import tqdm
-
     from hybridcv.noise.distribution import near_ideal_distribution
+    from hybridcv.sweep.progress import ProgressBar
     from hybridcv.train.run import paper_data
 
-    bar = tqdm(total=len(jobs) * len(seeds), desc="noise", unit="curve", file=sys.stderr,
-               disable=args.quiet)
-    rows = near_ideal_distribution(jobs, paper_data(), bits, args.draws, seeds, args.other_bits,
-                                   common_noise=not args.independent_draws,
-                                   bits_chunk=args.bits_chunk or "auto",
-                                   on_done=lambda _: bar.update())
-    bar.close()
+    bar = ProgressBar(len(jobs) * len(seeds), 0, progress_of(args), desc="noise",
+                      unit="curve")
+    try:
+        rows = near_ideal_distribution(jobs, paper_data(), bits, args.draws, seeds,
+                                       args.other_bits, common_noise=not args.independent_draws,
+                                       bits_chunk=args.bits_chunk or "auto",
+                                       on_done=lambda row: bar.done(
+                                           bar.value + 1, f"{row['kind']}/{row['group']} "
+                                                          f"noise seed {row['noise_seed']}"))
+    finally:
+        bar.close()
 
     from hybridcv.analysis.enob_distribution import summarize
 
@@ -312,15 +330,20 @@ def _run_distribution(args: argparse.Namespace, bits: Any) -> int:
         from hybridcv.analysis.enob_distribution import plot_distribution
 
         written += plot_distribution(rows, out_dir / DISTRIBUTION_FIG)["paths"]
+    lines = []
     for s in summary:
         stat = ("not reached" if s["reached"] == 0 else
                 f"{s['mean']:.2f}" + ("" if s["sd"] != s["sd"] else f" ± {s['sd']:.2f}")
                 + f" bits (median {s['median']:.2f}, {s['min']:.2f}-{s['max']:.2f})")
         paper = f"  [paper {s['paper']}]" if s["paper"] is not None else ""
-        print(f"{s['kind']:9s} {s['group']:14s} {s['networks']} networks x {s['noise_seeds']} "
-              f"seeds, {s['reached']} of {s['curves']} reach it: {stat}{paper}")
-    for p in written:
-        print(f"wrote {p}")
+        lines.append(f"{s['kind']:9s} {s['group']:14s} {s['networks']} networks x "
+                     f"{s['noise_seeds']} seeds, {s['reached']} of {s['curves']} reach it: "
+                     f"{stat}{paper}")
+    lines += [f"wrote {p}" for p in written]
+    emit(args, "\n".join(lines),
+         {"folder": str(args.folder), "output": str(out_dir), "settings": settings,
+          "summary": summary, "files": [str(p) for p in written]},
+         what="the ENOB distribution")
     return 0
 
 

@@ -7,7 +7,6 @@ imported at top level.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -16,8 +15,12 @@ from hybridcv.cli.common import (
     EXIT_DIVERGED,
     add_beyond_args,
     add_executor_args,
+    add_result_args,
     beyond_settings,
+    emit,
     executor_of,
+    is_quiet,
+    note,
     options_from_args,
     run_study_args,
     slurm_of,
@@ -96,11 +99,12 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                        description="Run or resume a study (see 'hybridcv sweep --help').",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("study", metavar="STUDY",
-                   help="study TOML file, the name of a packaged study (paper, paper-subset, "
-                        "question-316, smoke, compare, cutoff-study, sensitivity-*), or a study "
-                        "folder (resumes the study of its study.json)")
+                   help="the name of a packaged study (paper, paper-subset, question-316, "
+                        "smoke, compare, cutoff-study, sensitivity-*), a study TOML file, or a "
+                        "study folder (resumes the study of its study.json). A packaged name "
+                        "wins over a same-named local folder unless given as a path (./smoke)")
     r.add_argument("--output", "-o", metavar="DIR",
-                   help="study folder (default: the file's 'output')")
+                   help="study folder (default: the study's 'output', e.g. studies/NAME)")
     add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
     add_executor_args(r, compile_cache=True)
     o = r.add_argument_group("other")
@@ -110,18 +114,25 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    help="replace the manifest of a folder holding another study definition")
     bar = o.add_mutually_exclusive_group()
     bar.add_argument("--progress", action="store_true",
-                     help="always draw the progress bar (default: only on a terminal)")
-    bar.add_argument("--no-progress", action="store_true", help="no progress bar")
+                     help="always draw the progress bar, even into a log (default: a bar on a "
+                          "terminal, plain periodic lines when stderr is redirected)")
+    bar.add_argument("--no-progress", action="store_true",
+                     help="no progress (the plan and the outcome still go to stderr)")
     o.add_argument("--print-job-script", action="store_true",
                    help="with --slurm: print the job script and exit without submitting anything")
+    add_result_args(o, json_help="print the outcome (or with --dry-run the plan) as one JSON "
+                                 "object on stdout")
     r.set_defaults(func=run)
 
     st = sub.add_parser("status", help="done / pending / failed runs per size",
                         description="Show done / pending / failed runs per size of a study "
                                     "folder. Failed: the task raised (errors/<task>.json); a "
                                     "rerun retries it.")
-    st.add_argument("dir", metavar="DIR", help="study folder (or a study file: its output)")
-    st.add_argument("--json", action="store_true", help="print JSON instead of a table")
+    st.add_argument("dir", metavar="DIR",
+                    help="study folder, a study file (its output) or a packaged study's name "
+                         "(its output; a packaged name wins over a same-named local folder "
+                         "unless given as a path, ./NAME)")
+    add_result_args(st, json_help="print JSON instead of a table")
     st.set_defaults(func=run)
 
     c = sub.add_parser("collect", help="write the table of all runs (Parquet and CSV), or "
@@ -134,13 +145,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                    "and final parameters, a_max, trace, timings, versions) into "
                                    "one compact PREFIX.jsonl.gz with the study's manifest, which "
                                    "report, noise and export read like the folder.")
-    c.add_argument("dir", metavar="DIR", help="study folder")
+    c.add_argument("dir", metavar="DIR",
+                   help="study folder (or a study file or packaged study's name: its output)")
     c.add_argument("--output", "-o", metavar="PREFIX",
                    help="write PREFIX.parquet / PREFIX.csv / PREFIX.jsonl.gz (default "
                         "DIR/results)")
-    c.add_argument("--format", default=None, metavar="LIST",
-                   help="comma-separated: parquet, csv, records (default parquet,csv; CSV only, "
-                        "with a note, where pyarrow is not installed)")
+    c.add_argument("--format", default="parquet,csv", metavar="LIST",
+                   help="comma-separated: parquet, csv, records (default parquet,csv)")
+    add_result_args(c, json_help="print the files written and the number of runs as JSON")
     c.set_defaults(func=run)
 
     rs = sub.add_parser("restore", help="write a records bundle back into a study folder",
@@ -149,33 +161,52 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                     "manifest, so that 'sweep run' resumes the study where the "
                                     "bundle stopped. Records already in the folder are kept.")
     rs.add_argument("bundle", metavar="BUNDLE", help="records bundle (*.jsonl.gz)")
-    rs.add_argument("--output", "-o", metavar="DIR", required=True, help="study folder")
+    rs.add_argument("--output", "-o", metavar="DIR",
+                    help="study folder (default: the 'output' of the bundle's study, where "
+                         "'sweep run NAME' resumes it; ./NAME for a bundle without a study)")
+    add_result_args(rs, json_help="print the records written and present as JSON")
     rs.set_defaults(func=run)
     return p
 
 
-def _study_dir(arg: str) -> Path:
-    p = Path(arg)
-    if p.is_dir() or "/" in arg or not arg:
-        return p
-    from hybridcv.sweep.study_file import load_study
+def _study_dir(args: argparse.Namespace, arg: str) -> Path:
+    """The study folder a ``DIR`` argument names: a folder, a study file's ``output``, or a
+    packaged study's (a packaged name wins over a same-named local folder unless the argument
+    is a path, :func:`hybridcv.sweep.study_file.locate_study`; a note says so)."""
+    from hybridcv.sweep.study_file import load_study, locate_study
 
+    if not arg:
+        return Path(arg)
     try:
-        return load_study(arg).output
+        src = locate_study(arg)
     except FileNotFoundError:
-        return p
+        return Path(arg)  # the reader names the missing folder
+    if src.note:
+        note(args, f"hybridcv: {src.note}; its folder is {load_study(arg).output}")
+    if src.kind == "folder":
+        return Path(arg)
+    return load_study(arg if src.kind == "packaged" else src.path).output
+
+
+def load_study_arg(args: argparse.Namespace, arg: str) -> Any:
+    """The study a ``sweep run STUDY`` argument names (a packaged study, a study file, or a
+    study folder whose ``study.json`` holds it), saying on stderr which was taken when a
+    packaged name is also a local folder or file."""
+    from hybridcv.sweep.executors import read_manifest
+    from hybridcv.sweep.study_file import load_study, locate_study
+
+    src = locate_study(arg)
+    if src.note:
+        note(args, f"hybridcv: {src.note}")
+    if src.kind == "folder":  # a study folder: resume the study its manifest holds
+        return read_manifest(src.path)
+    return load_study(arg if src.kind == "packaged" else src.path)
 
 
 def run_run(args: argparse.Namespace) -> int:
     from hybridcv.sweep.executors import parse_shard, plan_study
-    from hybridcv.sweep.study_file import load_study
 
-    if Path(args.study).is_dir():  # a study folder: resume the study its manifest holds
-        from hybridcv.sweep.executors import read_manifest
-
-        study = read_manifest(args.study)
-    else:
-        study = load_study(args.study)
+    study = load_study_arg(args, args.study)
     if args.output:
         study = study.with_output(args.output)
     options_from_args(args)  # checks the flags, naming them
@@ -188,24 +219,34 @@ def run_run(args: argparse.Namespace) -> int:
             raise ValueError("--print-job-script needs --slurm")
         from hybridcv.sweep.dask_executor import slurm_job_script
 
-        print(slurm_job_script(slurm, Path(study.output).resolve() / "slurm-logs"))
+        script = slurm_job_script(slurm, Path(study.output).resolve() / "slurm-logs")
+        emit(args, script, {"job_script": script}, what="the job script")
         return 0
     if args.dry_run:  # every check of the real run (plan_study), nothing written
         plan = plan_study(study, study.output, executor=executor, shard=shard,
                           force=args.force)
-        print(study.summary())
         todo = {t.task_id: n for t, n in plan.todo}
-        print(f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(plan.tasks)}")
+        lines = [study.summary(),
+                 f"tasks{'' if shard is None else f' of shard {args.shard}'}: {len(plan.tasks)}"]
         for t in plan.tasks:
             held = f"  (held by {plan.held[t.task_id]})" if t.task_id in plan.held else ""
-            print(f"  {t.task_id:<30} {len(t.seeds):>3} runs, {todo.get(t.task_id, 0):>3} to "
-                  f"train{held}")
-        for line in plan.notes():
-            print(line)
-        print(f"{plan.n_missing} runs to train with the {executor} executor")
+            lines.append(f"  {t.task_id:<30} {len(t.seeds):>3} runs, "
+                         f"{todo.get(t.task_id, 0):>3} to train{held}")
+        lines += plan.notes()
+        lines.append(f"{plan.n_missing} runs to train with the {executor} executor")
+        emit(args, "\n".join(lines),
+             {"study": study.name, "output": str(study.output), "runs": study.n_runs,
+              "executor": executor, "shard": args.shard, "runs_to_train": plan.n_missing,
+              "tasks": [{"task_id": t.task_id, "runs": len(t.seeds),
+                         "to_train": todo.get(t.task_id, 0),
+                         "held_by": plan.held.get(t.task_id)} for t in plan.tasks],
+              "notes": plan.notes()}, what="the plan")
         return 0
-    progress = False if args.no_progress else True if args.progress else None
+    progress = (False if args.no_progress or is_quiet(args) else True if args.progress
+                else None)
     result = run_study_args(study, args, progress=progress, force=args.force)
+    emit(args, None, {"study": study.name, "output": str(study.output), **result.to_dict()},
+         what="the outcome")
     if not result.ok:
         return 1
     if result.diverged:
@@ -222,8 +263,8 @@ def run_run(args: argparse.Namespace) -> int:
 def run_status(args: argparse.Namespace) -> int:
     from hybridcv.sweep.results import study_status
 
-    st = study_status(_study_dir(args.dir))
-    print(json.dumps(st.to_dict(), indent=2) if args.json else st.format())
+    st = study_status(_study_dir(args, args.dir))
+    emit(args, st.format(), st.to_dict(), what="the status")
     return 0
 
 
@@ -231,20 +272,11 @@ def run_collect(args: argparse.Namespace) -> int:
     from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.results import collect_table, write_records_bundle, write_table
 
-    if args.format is None:
-        try:
-            import pyarrow  # noqa: F401
-
-            args.format = "parquet,csv"
-        except ImportError:
-            print("hybridcv: pyarrow is not installed (install hybridcv[parquet]); writing CSV "
-                  "only", file=sys.stderr)
-            args.format = "csv"
     formats = tuple(f.strip() for f in args.format.split(",") if f.strip())
     bad = [f for f in formats if f not in ("parquet", "csv", "records")]
     if bad or not formats:
         raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv, records")
-    base = _study_dir(args.dir)
+    base = _study_dir(args, args.dir)
     prefix = Path(args.output) if args.output else base / "results"
     check_output_dir(prefix.parent)  # a file on the way is named, before any record is read
     paths: list[Path] = []
@@ -257,15 +289,19 @@ def run_collect(args: argparse.Namespace) -> int:
     if "records" in formats:
         bundle, n = write_records_bundle(base, prefix, command=args.command_line)
         paths.append(bundle)
-    print(f"{n} runs -> {', '.join(map(str, paths))}")
+    emit(args, f"{n} runs -> {', '.join(map(str, paths))}",
+         {"runs": n, "files": [str(p) for p in paths]}, what="the collected files")
     return 0
 
 
 def run_restore(args: argparse.Namespace) -> int:
-    from hybridcv.sweep.results import restore_records_bundle
+    from hybridcv.sweep.results import default_restore_dir, restore_records_bundle
 
-    written, present = restore_records_bundle(args.bundle, args.output)
-    print(f"{written} records restored into {args.output} ({present} were already there)")
+    out = Path(args.output) if args.output else default_restore_dir(args.bundle)
+    written, present = restore_records_bundle(args.bundle, out)
+    emit(args, f"{written} records restored into {out} ({present} were already there)",
+         {"output": str(out), "written": written, "present": present},
+         what="the restore outcome")
     return 0
 
 

@@ -167,11 +167,13 @@ def run_on_dask(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: Sw
                                             return_when="FIRST_COMPLETED").done
                 except TimeoutError:
                     done = set()
+                finished_now = []
                 for fut in done:
                     pending.discard(fut)
                     task, payload, n = futures[fut]
                     if fut.status == "finished":
                         result.add(fut.result(), n)
+                        finished_now.append(task.task_id)
                     else:
                         exc = fut.exception()
                         note_failure(study_dir, task, payload, exc)
@@ -181,6 +183,8 @@ def run_on_dask(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: Sw
                     finished += n
                 running = sum(min(read_progress(study_dir, futures[f][0].task_id),
                                   futures[f][2]) for f in pending)
+                for task_id in finished_now:
+                    bar.done(base + finished + running, task_id)
                 bar.set(base + finished + running)
         except BaseException:
             client.cancel(list(pending))

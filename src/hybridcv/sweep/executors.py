@@ -16,8 +16,10 @@ Executors (:func:`run_study`):
               each), ``scheduler="tcp://host:port"`` or ``scheduler_file=F`` joins one;
 ``slurm``     a ``dask_jobqueue.SLURMCluster`` of ``workers`` jobs (:class:`SlurmOptions`).
 
-A progress bar over runs (with ETA) goes to stderr for every executor. ``<study>/study.json`` is
-the manifest (the study definition and its tasks and run ids), read by ``sweep status``.
+Progress over runs (with ETA) goes to stderr for every executor
+(:class:`~hybridcv.sweep.progress.ProgressBar`: a bar on a terminal, plain lines in a log).
+``<study>/study.json`` is the manifest (the study definition and its tasks and run ids), read
+by ``sweep status``.
 """
 
 from __future__ import annotations
@@ -282,8 +284,8 @@ def _run_local(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: Swe
     for task, payload, n_missing in (todo[k] for k in order):
         base = bar.value
 
-        def step(done: float, base: float = base) -> None:
-            bar.set(base + done)
+        def step(done: float, detail: str = "", base: float = base) -> None:
+            bar.set(base + done, detail)
 
         try:
             out = run_task(payload, progress=step)
@@ -297,20 +299,22 @@ def _run_local(todo: list[tuple[Task, dict, int]], bar: ProgressBar, result: Swe
             bar.note(f"hybridcv: task {task.task_id} is being trained by another writer "
                      f"({out['left_to']}); left to it")
             continue
-        bar.set(base + n_missing)
+        bar.done(base + n_missing, task.task_id)
 
 
 def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
               executor: str = "local", workers: int | None = None,
               scheduler: str | None = None, scheduler_file: str | None = None,
               slurm: SlurmOptions | None = None, shard: tuple[int, int] | None = None,
-              progress: bool | None = None, compile_cache: str | os.PathLike | None = None,
+              progress: bool | str | None = None, compile_cache: str | os.PathLike | None = None,
               force: bool | str = False,
               on_plan: Callable[[StudyPlan], None] | None = None) -> SweepResult:
     """Run (or resume) ``study`` into ``study_dir`` (default ``study.output``).
 
-    ``shard=(i, N)`` restricts it to :func:`shard_tasks`. ``progress``: True/False, or None for
-    "when stderr is a terminal". ``compile_cache``: a folder for JAX's persistent compilation
+    ``shard=(i, N)`` restricts it to :func:`shard_tasks`. ``progress``: the form of the
+    progress on stderr (:func:`~hybridcv.sweep.progress.progress_mode`): ``None`` a bar on a
+    terminal and plain lines when stderr is redirected, ``True`` always a bar, ``"lines"``
+    always lines, ``False`` nothing. ``compile_cache``: a folder for JAX's persistent compilation
     cache on every worker (None: off). ``force``: what to do with a folder's manifest of
     another definition (:func:`write_manifest`). ``on_plan(plan)`` (a :class:`StudyPlan`) is
     called once the plan is known, before any training. Every check of :func:`plan_study` runs

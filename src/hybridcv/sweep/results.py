@@ -297,11 +297,26 @@ def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLi
     return written, present
 
 
+def default_restore_dir(bundle: str | os.PathLike) -> Path:
+    """Where ``sweep restore`` writes a bundle without ``--output``: the ``output`` folder of
+    the bundle's study (where ``sweep run NAME`` resumes it), or ``./NAME`` for a bundle
+    ``NAME.jsonl.gz`` that carries no study manifest."""
+    from hybridcv.records import BUNDLE_SUFFIX, read_bundle
+
+    head, _ = read_bundle(bundle)
+    study = (head.get("manifest") or {}).get("study") or {}
+    output = study.get("output")
+    if isinstance(output, str) and output.strip():
+        return Path(output)
+    return Path(Path(bundle).name.removesuffix(BUNDLE_SUFFIX))
+
+
 def write_table(df: Any, prefix: str | os.PathLike, formats: tuple[str, ...] = ("parquet", "csv")
                 ) -> list[Path]:
     """Write ``df`` as ``<prefix>.parquet`` and/or ``<prefix>.csv``; returns the paths.
 
-    Parquet needs pyarrow (``hybridcv[parquet]``); without it a one-line ``OSError`` says so.
+    Parquet needs pyarrow, a dependency of hybridcv; an installation without it gets a
+    one-line ``OSError`` saying so.
     """
     prefix = Path(prefix)
     prefix.parent.mkdir(parents=True, exist_ok=True)
@@ -314,8 +329,9 @@ def write_table(df: Any, prefix: str | os.PathLike, formats: tuple[str, ...] = (
             try:
                 import pyarrow  # noqa: F401
             except ImportError:
-                raise OSError("writing Parquet needs pyarrow: install hybridcv[parquet] "
-                              "(or pass --format csv)") from None
+                raise OSError("writing Parquet needs pyarrow, a dependency of hybridcv that "
+                              "is missing here: pip install pyarrow (or pass --format csv)"
+                              ) from None
             df.to_parquet(path, index=False)
         else:
             raise ValueError(f"table format {fmt!r} not in ['csv', 'parquet']")

@@ -42,10 +42,11 @@ and raises ``ValueError``/``TypeError`` naming the file, the key and the allowed
 
 from __future__ import annotations
 
+import os
 import re
 import tomllib
 from collections.abc import Iterable, Mapping
-from dataclasses import fields
+from dataclasses import dataclass, fields
 from importlib import resources
 from pathlib import Path
 from typing import Any
@@ -55,8 +56,8 @@ from hybridcv.sweep.study import DEFAULT_CHUNK_SIZE, SPEC_OPTIONS, Size, Study, 
 from hybridcv.train.loop import TrainConfig
 from hybridcv.train.options import RunOptions
 
-__all__ = ["configure", "load_study", "packaged_studies", "read_study_table",
-           "resolve_study_path", "study_from_dict"]
+__all__ = ["StudySource", "configure", "is_path_argument", "load_study", "locate_study",
+           "packaged_studies", "read_study_table", "resolve_study_path", "study_from_dict"]
 
 TOP_KEYS = ("name", "description", "output", "chunk_size", "train", "beyond", "group")
 GROUP_KEYS = ("kind", "modes", "layers", "cutoffs", "seeds", "chunk_size")
@@ -232,24 +233,75 @@ def packaged_studies() -> dict[str, Any]:
     return {e.name[:-5]: e for e in entries if e.name.endswith(".toml")}
 
 
-def resolve_study_path(source: str | Path, packaged_only: bool = False) -> tuple[str, str, str]:
-    """``(display name, TOML text, default study name)`` of a file path or a packaged name.
+def is_path_argument(source: str | os.PathLike) -> bool:
+    """Whether a study argument is a path rather than a name: a :class:`~pathlib.Path`, or
+    text that holds ``/`` (or the platform's separator) or ends in ``.toml``."""
+    if isinstance(source, os.PathLike):
+        return True
+    text = str(source)
+    seps = {"/", os.sep} | ({os.altsep} if os.altsep else set())
+    return any(sep in text for sep in seps) or text.endswith(".toml")
 
-    A path that exists wins (unless ``packaged_only``); otherwise ``paper``/``paper.toml`` names
-    a packaged study.
-    """
-    p = Path(source)
+
+@dataclass(frozen=True)
+class StudySource:
+    """What a study argument names (:func:`locate_study`): ``kind`` ``"packaged"`` (``name``
+    is a study shipped with hybridcv), ``"file"`` (``path`` is a study TOML file) or
+    ``"folder"`` (``path`` is a study folder; its ``study.json`` holds the study); ``note``
+    says which was taken when the name also names a local file or folder, else ``None``."""
+
+    kind: str
+    name: str
+    path: Path | None = None
+    note: str | None = None
+
+
+def locate_study(source: str | os.PathLike, packaged_only: bool = False) -> StudySource:
+    """What a study argument names. A packaged study's name (``smoke``, ``paper.toml``) wins
+    over a same-named local file or folder unless the argument is a path
+    (:func:`is_path_argument`: ``./smoke``, ``studies/smoke``, ``my.toml``); the
+    :attr:`StudySource.note` then says which was taken and how to get the other. Otherwise an
+    existing file is a study file and an existing folder a study folder (not with
+    ``packaged_only``). ``FileNotFoundError`` naming the argument and the packaged studies
+    when it names nothing."""
+    text = os.fspath(source)
+    p = Path(text)
+    packaged = packaged_studies()
+    stem = text[:-5] if text.endswith(".toml") else text
+    is_name = not isinstance(source, os.PathLike) and "/" not in stem and os.sep not in stem
+    path_arg = is_path_argument(source)
+    if is_name and stem in packaged and (packaged_only or not path_arg or not p.exists()):
+        note = None
+        if not packaged_only and p.exists():
+            what = f"{text}/" if p.is_dir() else text
+            kind = "folder" if p.is_dir() else "file"
+            note = (f"study {text!r}: the packaged study (a local {kind} {what!r} exists; pass "
+                    f"./{text} to use it)")
+        return StudySource("packaged", stem, None, note)
     if not packaged_only:
         if p.is_file():
-            return str(p), p.read_text(encoding="utf-8"), p.stem
+            return StudySource("file", p.stem, p)
         if p.is_dir():
-            raise FileNotFoundError(f"study file {str(source)!r} is a directory")
-    packaged = packaged_studies()
-    name = str(source)[:-5] if str(source).endswith(".toml") else str(source)
-    if "/" not in name and name in packaged:
-        return f"<packaged {name}.toml>", packaged[name].read_text(encoding="utf-8"), name
+            return StudySource("folder", p.name, p)
     names = ", ".join(sorted(packaged)) or "none"
-    raise FileNotFoundError(f"study file {str(source)!r} not found (packaged studies: {names})")
+    what = "packaged study" if packaged_only else "study file"
+    raise FileNotFoundError(f"{what} {text!r} not found (packaged studies: {names})")
+
+
+def resolve_study_path(source: str | Path, packaged_only: bool = False) -> tuple[str, str, str]:
+    """``(display name, TOML text, default study name)`` of a file path or a packaged name
+    (resolved by :func:`locate_study`: a packaged name wins over a same-named local file
+    unless the argument is a path). A study folder is refused here (``FileNotFoundError``):
+    ``hybridcv sweep run DIR`` reads its ``study.json`` instead."""
+    src = locate_study(source, packaged_only)
+    if src.kind == "packaged":
+        entry = packaged_studies()[src.name]
+        return f"<packaged {src.name}.toml>", entry.read_text(encoding="utf-8"), src.name
+    assert src.path is not None
+    if src.kind == "folder":
+        raise FileNotFoundError(f"study file {os.fspath(source)!r} is a directory (a study "
+                                f"folder: 'hybridcv sweep run {os.fspath(source)}' resumes it)")
+    return str(src.path), src.path.read_text(encoding="utf-8"), src.path.stem
 
 
 def read_study_table(source: str | Path, packaged_only: bool = False

@@ -29,6 +29,7 @@ from typing import Any
 from hybridcv.io import cache_dir, read_json, write_json_atomic
 from hybridcv.records import RUNS_DIR, move_aside, record_state, write_record
 from hybridcv.sweep import claims
+from hybridcv.sweep.progress import epoch_detail
 from hybridcv.sweep.study import Study, Task
 
 ERRORS_DIR = "errors"
@@ -182,14 +183,16 @@ def train_task(spec: Any, config: Any, seeds: Sequence[int], options: Any,
 
 
 def run_task(payload: dict[str, Any],
-             progress: Callable[[float], None] | None = None) -> dict[str, Any]:
+             progress: Callable[[float, str], None] | None = None) -> dict[str, Any]:
     """Claim the task (:mod:`hybridcv.sweep.claims`), train its missing seeds as one ensemble
     and write their records; a damaged record is moved aside (``<study>/damaged/``) first.
 
-    ``progress(runs_done)`` (in-process only) is called after every epoch with the fraction of the
-    task's missing runs done so far, in runs. Returns ``{"task_id", "trained", "skipped",
-    "wall_time_s", "host", "diverged", "moved_aside", "left_to"}``: ``left_to`` names the other
-    writer that holds the task (nothing was trained), else ``None``. Raises what training
+    ``progress(runs_done, detail)`` (in-process only) is called after every epoch with the
+    fraction of the task's missing runs done so far, in runs, and where the ensemble stands
+    (:func:`hybridcv.sweep.progress.epoch_detail`: ``epoch 40/200  loss 0.83  acc 0.71``).
+    Returns ``{"task_id", "trained", "skipped", "wall_time_s", "host", "diverged",
+    "moved_aside", "left_to"}``: ``left_to`` names the other writer that holds the task
+    (nothing was trained), else ``None``. Raises what training
     raised, after writing the error file.
     """
     study_dir = payload["study_dir"]
@@ -204,7 +207,7 @@ def run_task(payload: dict[str, Any],
         return _run_claimed(payload, progress, out)
 
 
-def _run_claimed(payload: dict[str, Any], progress: Callable[[float], None] | None,
+def _run_claimed(payload: dict[str, Any], progress: Callable[[float, str], None] | None,
                  out: dict[str, Any]) -> dict[str, Any]:
     study_dir = payload["study_dir"]
     task_id = payload["task_id"]
@@ -238,9 +241,9 @@ def _run_claimed(payload: dict[str, Any], progress: Callable[[float], None] | No
         if payload.get("progress_files"):
             reporter = _ProgressFile(study_dir, task_id, config.epochs, n)
 
-        def on_epoch(epoch: int, _metrics: Any) -> None:
+        def on_epoch(epoch: int, metrics: Any) -> None:
             if progress is not None:
-                progress(n * epoch / config.epochs)
+                progress(n * epoch / config.epochs, epoch_detail(epoch, config.epochs, metrics))
             if reporter is not None:
                 reporter(epoch)
 
