@@ -6,7 +6,13 @@ from __future__ import annotations
 import argparse
 import json
 
-from hybridcv.cli.common import add_run_selection_args, selected_hybrid
+from hybridcv.cli.common import (
+    add_output_arg,
+    add_result_args,
+    add_run_selection_args,
+    emit,
+    selected_hybrid,
+)
 
 EXPORT_HELP = """\
 Write the quantum part of one trained hybrid run as a Strawberry Fields Blackbird program
@@ -18,13 +24,13 @@ a_max, encoding order and scale, run id) and README.txt (how to run it there).
 
 SOURCE is a run record (.json), a folder of records (runs/*.json), a study folder or a records
 bundle (.jsonl.gz); pick one run with --run-id, or --seed with --modes/--layers/--cutoff, when
-it holds several.
+it holds several. The files go into --output (default ./export-RUN_ID-FORMAT).
 
 examples:
-  hybridcv export runs/A --seed 0 --format blackbird --sample 0 --out export/A0
+  hybridcv export runs/A --seed 0 --format blackbird --sample 0 -o export/A0
   hybridcv export data/studies/paper.jsonl.gz --modes 2 --layers 1 --cutoff 11 --seed 0 \
-      --format blackbird --out export/A0
-  hybridcv export runs/A/runs/3f2a9c0d1e2b4a5c.json --format pennylane --out export/A0-pl
+      --format blackbird -o export/A0
+  hybridcv export runs/A/runs/3f2a9c0d1e2b4a5c.json --format pennylane -o export/A0-pl
   hybridcv import export/A0                   # reload it and score the validation set
 """
 
@@ -45,9 +51,12 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p = subparsers.add_parser("export", help="export a trained hybrid run (Blackbird, PennyLane)",
                               description=EXPORT_HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("source", metavar="SOURCE", help="record .json, run folder or study folder")
-    p.add_argument("--format", required=True, choices=["blackbird", "pennylane"])
-    p.add_argument("--out", required=True, help="output folder (created)")
+    p.add_argument("source", metavar="SOURCE",
+                   help="record .json, run folder, study folder or records bundle (.jsonl.gz)")
+    p.add_argument("--format", required=True, choices=["blackbird", "pennylane"],
+                   help="blackbird (a Strawberry Fields program) or pennylane "
+                        "(CVNeuralNetLayers weight arrays)")
+    add_output_arg(p, "output folder, created (default ./export-RUN_ID-FORMAT)")
     add_run_selection_args(p)
     p.add_argument("--sample", type=int, default=None,
                    help="also write the circuit with the encoding of this input sample")
@@ -55,13 +64,16 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="split that --sample indexes (default val: 300 samples)")
     p.add_argument("--measure", action="store_true",
                    help="Blackbird: write MeasureHomodyne(phi=0.0) statements, not comments")
+    add_result_args(p, json_help="print the run, the format and the files written as JSON")
     p.set_defaults(func=run_export)
 
     q = subparsers.add_parser("import", help="reload an export folder and check it",
                               description=IMPORT_HELP,
                               formatter_class=argparse.RawDescriptionHelpFormatter)
     q.add_argument("folder", metavar="FOLDER", help="a folder written by hybridcv export")
-    q.add_argument("--json", action="store_true", help="print a JSON summary")
+    add_result_args(q, json_help="print a JSON summary (format, run id, spec, validation "
+                                 "accuracy, sample check)",
+                    quiet_help="print nothing: the exit code says whether the sample matched")
     q.set_defaults(func=run_import)
 
 
@@ -70,14 +82,22 @@ def run_export(args: argparse.Namespace) -> int:
     from hybridcv.fock.conventions import x64_for
 
     record = selected_hybrid(args)
+    out = args.output or default_output(record, args.format)
     with x64_for(record["spec"].get("dtype", "complex64")):
-        files = export_record(record, args.format, args.out, sample=args.sample,
+        files = export_record(record, args.format, out, sample=args.sample,
                               split=args.split, measure=args.measure,
                               which="initial_params" if args.initial else "params")
-    print(f"exported run {record.get('run_id')} (seed {record.get('seed')}) as {args.format}:")
-    for f in files:
-        print(f"  {f}")
+    text = "\n".join([f"exported run {record.get('run_id')} (seed {record.get('seed')}) as "
+                      f"{args.format}:", *(f"  {f}" for f in files)])
+    emit(args, text, {"run_id": record.get("run_id"), "seed": record.get("seed"),
+                      "format": args.format, "output": str(out),
+                      "files": [str(f) for f in files]}, what="the export result")
     return 0
+
+
+def default_output(record: dict, fmt: str) -> str:
+    """``export-<run_id>-<format>``: where ``export`` writes without ``--output``."""
+    return f"export-{record.get('run_id') or 'run'}-{fmt}"
 
 
 def run_import(args: argparse.Namespace) -> int:
@@ -113,19 +133,15 @@ def _import(args: argparse.Namespace) -> int:
         summary["sample"] = {"index": smp["index"], "split": smp["split"],
                              "probs_match": bool(np.array_equal(p, stored)),
                              "max_abs_diff": float(np.max(np.abs(p - stored)))}
-    if args.json:
-        from hybridcv.io import json_safe
-
-        print(json.dumps(json_safe(summary), indent=2, allow_nan=False))
-    else:
-        print(f"{summary['format']} export of run {summary['run_id']}: "
-              f"{net.spec.modes} mode(s), {net.spec.layers} layer(s), cutoff {net.spec.cutoff}; "
-              f"validation accuracy {summary['val_acc']:.3f}")
-        if "sample" in summary:
-            s = summary["sample"]
-            print(f"sample {s['index']} ({s['split']}): probabilities "
-                  f"{'reproduced exactly' if s['probs_match'] else 'DIFFER'} "
-                  f"(max |diff| {s['max_abs_diff']:.2e})")
+    lines = [f"{summary['format']} export of run {summary['run_id']}: "
+             f"{net.spec.modes} mode(s), {net.spec.layers} layer(s), cutoff {net.spec.cutoff}; "
+             f"validation accuracy {summary['val_acc']:.3f}"]
+    if "sample" in summary:
+        s = summary["sample"]
+        lines.append(f"sample {s['index']} ({s['split']}): probabilities "
+                     f"{'reproduced exactly' if s['probs_match'] else 'DIFFER'} "
+                     f"(max |diff| {s['max_abs_diff']:.2e})")
+    emit(args, "\n".join(lines), summary, what="the import summary")
     if "sample" in summary and not summary["sample"]["probs_match"]:
         return 1
     return 0

@@ -7,6 +7,8 @@ import argparse
 import json
 from pathlib import Path
 
+from hybridcv.cli.common import add_output_arg, add_result_args, emit
+
 HELP = """\
 Draw Fig. 1a (the hybrid network of M qumodes and L CV layers as a circuit: input layer,
 encoding, CV layers, homodyne detection, output layer), Fig. 1b (the parameter-matched classical
@@ -37,8 +39,9 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="activation after the classical input layer (default relu)")
     p.add_argument("--features", default="1,6", metavar="I,J",
                    help="Fig. 1c: the two 1-based feature numbers (default 1,6)")
-    p.add_argument("--output", "-o", metavar="OUT", default="figures",
-                   help="output folder (default ./figures)")
+    add_output_arg(p, "output folder (default ./figures)", metavar="OUT", default="figures")
+    add_result_args(p, json_help="print figures.json's content (the drawn sizes and the files "
+                                 "written) as JSON")
     p.set_defaults(func=run)
 
 
@@ -74,5 +77,5 @@ def run(args: argparse.Namespace) -> int:
     from hybridcv.io import json_safe
 
     (out / "figures.json").write_text(json.dumps(json_safe(summary), indent=1, allow_nan=False))
-    print(f"Fig. 1a-d -> {out} ({len(files)} files)")
+    emit(args, f"Fig. 1a-d -> {out} ({len(files)} files)", summary, what="the figures summary")
     return 0

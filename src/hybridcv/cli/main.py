@@ -13,7 +13,13 @@ command diverged (a non-finite loss or parameter; the records say status ``diver
 some did, a warning names them and the exit code is 0); 130 interrupted.
 
 Messages of the library's ``hybridcv`` logger at level INFO and above (for example a new entry
-in the a_max cache) are shown on stderr as ``hybridcv: <message>``.
+in the a_max cache) are shown on stderr as ``hybridcv: <message>``; with ``--quiet`` only
+warnings and errors.
+
+One vocabulary for every command (:mod:`hybridcv.cli.common`): ``--output/-o`` where its files
+go (always with a default, so never required; ``--out`` is a hidden alias), ``--json`` its
+result as one JSON object on stdout, ``--quiet/-q`` nothing but warnings and errors, and
+progress on stderr as a bar on a terminal or plain periodic lines when redirected.
 """
 
 from __future__ import annotations
@@ -59,9 +65,13 @@ Run "hybridcv COMMAND --help" for the options and input format of one command.""
 EPILOG = """\
 examples:
   hybridcv compare                               # the paper's A-vs-B comparison (main job)
-  hybridcv train --kind hybrid --modes 2 --layers 1 --cutoff 11 --seeds 10 --out runs/A
+  hybridcv train --kind hybrid --modes 2 --layers 1 --cutoff 11 --seeds 10 -o runs/A
   hybridcv simulate example                      # the circuit shipped with hybridcv
   hybridcv simulate circuit.json --modes 2 --cutoff 10 --dtype complex128
+
+every command: --output/-o DIR where its files go (each has a default, shown in its --help),
+--json its result as one JSON object on stdout, --quiet/-q nothing but warnings and errors;
+progress goes to stderr, as a bar on a terminal and as plain lines when stderr is redirected.
 
 exit status: 0 success, 1 a training task failed, 2 bad input (the message names the bad value:
 a value out of range, a size that does not fit in memory, a damaged record file, a result that
@@ -178,6 +188,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.command_line = shlex.join([PROG, *(sys.argv[1:] if argv is None else argv)])
     except SystemExit as exc:  # --help, --version and usage errors (code 2)
         return _exit_code(exc.code)
+    if getattr(args, "quiet", False):  # library notes (a new a_max cache entry) too
+        logging.getLogger(PROG).setLevel(logging.WARNING)
     try:
         _select_kernel(args)
         return int(args.func(args))

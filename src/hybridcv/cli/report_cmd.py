@@ -10,7 +10,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from hybridcv.cli.common import add_epoch_arg
+from hybridcv.cli.common import add_epoch_arg, add_output_arg, add_result_args, emit
 
 NAME = "report"
 
@@ -59,9 +59,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("dir", metavar="DIR", help="study folder (holding runs/*.json), or a records "
                                              "bundle (*.jsonl.gz, from 'sweep collect --format "
                                              "records')")
-    p.add_argument("--output", "-o", metavar="OUT",
-                   help="report folder (default DIR/report; for a bundle NAME.jsonl.gz, "
-                        "./NAME-report)")
+    add_output_arg(p, "report folder (default DIR/report; for a bundle NAME.jsonl.gz, "
+                      "./NAME-report)", metavar="OUT")
     p.add_argument("--metric", choices=("max_val_acc", "final_val_acc"), default="max_val_acc",
                    help="the accuracy judged per run (default: max over epochs, as the paper)")
     p.add_argument("--title", help="report title (default: from the study's name)")
@@ -74,6 +73,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
     p.add_argument("--compare", metavar="COMPARE_DIR", default=None,
                    help="a folder written by 'hybridcv compare' to include (default: DIR when "
                         "it holds compare.json)")
+    add_result_args(p, json_help="print the statistics per parameter count and the files "
+                                 "written as JSON")
     p.set_defaults(func=run)
     return p
 
@@ -196,8 +197,17 @@ def run(args: argparse.Namespace) -> int:
                        data_provenance=_data_provenance(base))
     from hybridcv.analysis.stats import stats_markdown
 
-    print(stats_markdown(res["stats"]))  # the study table: per parameter count, cutoffs pooled
     extra = f"; included: {', '.join(res['sections'])}" if res["sections"] else ""
-    print(f"{len(table)} runs -> {res['html']} (+ {len(res['files']) - 1} files in {out}"
-          f"{extra})")
+    # the study table: per parameter count, cutoffs pooled
+    text = (stats_markdown(res["stats"]) + f"\n{len(table)} runs -> {res['html']} (+ "
+            f"{len(res['files']) - 1} files in {out}{extra})")
+    emit(args, text, {"runs": len(table), "output": str(out), "html": str(res["html"]),
+                      "files": [str(f) for f in res["files"]], "sections": res["sections"],
+                      "stats": _records(res["stats"])}, what="the report summary")
     return 0
+
+
+def _records(stats: Any) -> Any:
+    """A statistics table (a DataFrame, or rows already) as a list of row dicts."""
+    to_dict = getattr(stats, "to_dict", None)
+    return to_dict(orient="records") if callable(to_dict) else stats

@@ -9,6 +9,8 @@ import json
 import math
 from pathlib import Path
 
+from hybridcv.cli.common import add_output_arg, add_result_args, emit
+
 HELP = """\
 Compare the runs of one or more VARIANT folders (study folders, record files or bundles) with
 the BASELINE runs of the same size (kind, modes, layers, cutoff): per variant and size, the
@@ -32,10 +34,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("baseline", metavar="BASELINE", help="the baseline runs (folder or bundle)")
     p.add_argument("variants", metavar="VARIANT", nargs="+",
                    help="the variant runs, one folder or bundle each")
-    p.add_argument("--output", "-o", metavar="DIR",
-                   help="also write DIR/sensitivity.md and DIR/sensitivity.json")
-    p.add_argument("--json", action="store_true", help="print the rows as JSON")
-    p.add_argument("--quiet", "-q", action="store_true", help="print nothing (with --output)")
+    add_output_arg(p, "also write DIR/sensitivity.md and DIR/sensitivity.json (default: "
+                      "print only; this command's result is the table)")
+    add_result_args(p, json_help="print the rows as JSON",
+                    quiet_help="print nothing (with --output: only the files are written)")
     p.set_defaults(func=run)
 
 
@@ -78,7 +80,5 @@ def run(args: argparse.Namespace) -> int:
         write_json_atomic(out / "sensitivity.json",
                           {"baseline": str(args.baseline), "variants": dict(zip(
                               names, args.variants, strict=True)), "rows": clean}, indent=1)
-    if args.quiet:
-        return 0
-    print(json.dumps(clean, indent=1, allow_nan=False) if args.json else table)
+    emit(args, table, clean, what="the sensitivity rows")
     return 0

@@ -15,6 +15,8 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from hybridcv.cli.common import add_output_arg, add_result_args, is_quiet
+
 NAME = "simulate"
 EXAMPLE = "example"
 DTYPES = ("complex64", "complex128")
@@ -80,8 +82,11 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                    "complex128 enables jax_enable_x64 for this command")
     p.add_argument("--ket", action="store_true",
                    help="also print the final ket: ket_shape, ket_real, ket_imag")
-    p.add_argument("--output", "-o", metavar="FILE",
-                   help="write the JSON to FILE instead of stdout")
+    add_output_arg(p, "write the JSON to FILE instead of stdout (default: stdout)",
+                   metavar="FILE")
+    add_result_args(p, json_help="print the result as JSON (the default: this command's output "
+                                 "is JSON; accepted for a uniform vocabulary)",
+                    quiet_help="print nothing (with --output: only the file is written)")
     p.set_defaults(func=run)
     return p
 
@@ -166,6 +171,6 @@ def run(args: argparse.Namespace) -> int:
     text = dumps_json(out, indent=2, what="the simulate output")  # strict: never a bare NaN
     if args.output:
         Path(args.output).write_text(text + "\n", encoding="utf-8")
-    else:
+    elif not is_quiet(args):
         print(text)
     return 0

@@ -7,7 +7,13 @@ import argparse
 import json
 from pathlib import Path
 
-from hybridcv.cli.common import add_run_selection_args, selected_hybrid
+from hybridcv.cli.common import (
+    add_output_arg,
+    add_result_args,
+    add_run_selection_args,
+    emit,
+    selected_hybrid,
+)
 
 HELP = """\
 For one trained hybrid run and one input sample, the Wigner function W(x, p) of each mode's
@@ -43,8 +49,8 @@ def register(subparsers: argparse._SubParsersAction) -> None:
                    help="the grid covers [-E, E] in x and p (default 4.5; hbar = 2, so the "
                         "vacuum has variance 1)")
     p.add_argument("--points", type=int, default=121, help="grid points per axis (default 121)")
-    p.add_argument("--output", "-o", metavar="OUT", default="wigner",
-                   help="output folder (default ./wigner)")
+    add_output_arg(p, "output folder (default ./wigner)", metavar="OUT", default="wigner")
+    add_result_args(p, json_help="print wigner.json's content and the files written as JSON")
     p.set_defaults(func=run)
 
 
@@ -95,6 +101,8 @@ def run(args: argparse.Namespace) -> int:
               "grid": {"extent": args.extent, "points": args.points},
               "stages": summary(stages)}
     (out / "wigner.json").write_text(json.dumps(report, indent=1, allow_nan=False))
-    print(f"{len(stages)} stages x {s.modes} modes -> {', '.join(map(str, files))}, "
-          f"{out / 'wigner.json'}")
+    emit(args, f"{len(stages)} stages x {s.modes} modes -> {', '.join(map(str, files))}, "
+               f"{out / 'wigner.json'}",
+         {**report, "output": str(out), "files": [str(f) for f in files]
+          + [str(out / "wigner.json")]}, what="the wigner result")
     return 0

@@ -22,6 +22,7 @@ from hybridcv.records import (
     is_bundle,
     iter_records,
     read_record,
+    readable_device,
     record_path,
     record_status,
 )
@@ -211,7 +212,7 @@ def _row(rec: dict[str, Any]) -> dict[str, Any]:
         "argmax_val_epoch": rec.get("argmax_val_epoch"), "min_trace": rec.get("min_trace"),
         "a_max": rec.get("a_max"), "epochs": train.get("epochs"),
         "wall_time_s": rec.get("wall_time_s"), "ensemble_size": rec.get("ensemble_size"),
-        "device": rec.get("device"), "run_id": rec["run_id"],
+        "device": readable_device(rec.get("device")), "run_id": rec["run_id"],
         "status": record_status(rec),
     }
 
