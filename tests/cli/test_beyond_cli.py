@@ -77,7 +77,7 @@ def test_cutoff_study_small(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(hybridcv.models.amax, "resolve_a_max", lambda spec: 0.144)
     out = tmp_path / "cut"
     assert main(["cutoff-study", "--cutoffs", "3", "--seeds", "2", "--epochs", "2",
-                 "--out", str(out), "--quiet"]) == 0
+                 "--out", str(out)]) == 0
     with open(out / "cutoff_study.csv") as f:
         rows = list(csv.DictReader(f))
     assert [(int(r["cutoff"]), int(r["seed"])) for r in rows] == [(3, 0), (3, 1)]

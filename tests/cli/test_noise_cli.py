@@ -17,7 +17,7 @@ from hybridcv.train.loop import TrainConfig
 
 # 2 ENOB values x 3 draws: the grid shape of tests/noise/test_curves.py, whose compiled program
 # (same spec, same data) this file then reuses when both run in one session
-GRID = ["--bits-min", "1", "--bits-max", "4", "--bits-step", "3", "--draws", "3", "-q"]
+GRID = ["--bits-min", "1", "--bits-max", "4", "--bits-step", "3", "--draws", "3"]
 # the authors rank by final training accuracy; set it by hand so the choice is known
 RANK = [0.50, 0.70, 0.60]
 

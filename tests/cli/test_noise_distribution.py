@@ -18,7 +18,7 @@ from hybridcv.records import record_run_id, tree_to_lists, write_record
 from hybridcv.train.loop import TrainConfig
 
 # the grid of tests/cli/test_noise_cli.py (same compiled program when both run in one session)
-GRID = ["--bits-min", "1", "--bits-max", "4", "--bits-step", "3", "--draws", "3", "-q"]
+GRID = ["--bits-min", "1", "--bits-max", "4", "--bits-step", "3", "--draws", "3"]
 MAX_VAL = [0.80, 0.60, 0.75]  # two of three well trained (> 0.72)
 
 

@@ -21,7 +21,7 @@ def _cache(tmp_path, monkeypatch):
 def test_train_writes_records_and_figures(tmp_path, capsys):
     out = tmp_path / "run"
     code = main(["train", "--kind", "classical", "--modes", "1", "--layers", "1", "--seeds", "2",
-                 "--epochs", "3", "--out", str(out), "--quiet"])
+                 "--epochs", "3", "--out", str(out)])
     assert code == 0
     recs = load_records(out)
     assert sorted(r["seed"] for r in recs) == [0, 1]
@@ -36,7 +36,7 @@ def test_train_writes_records_and_figures(tmp_path, capsys):
 def test_compare_small(tmp_path, capsys):
     out = tmp_path / "cmp"
     code = main(["compare", "--seeds", "2", "--epochs", "2", "--cutoff", "4", "--out", str(out),
-                 "--quiet", "--no-figures"])
+                 "--no-figures"])
     assert code == 0
     text = capsys.readouterr().out
     assert "A: hybrid M=2 L=1 D=4 | 120 |" in text and "B: classical 8-10-2-4 | 124 |" in text
@@ -100,8 +100,8 @@ def test_train_resumes_and_keeps_another_study_s_manifest(tmp_path, capsys):
     from hybridcv.sweep.executors import read_manifest
 
     out = tmp_path / "t"
-    base = ["train", "--kind", "classical", "--modes", "1", "--epochs", "1", "--quiet",
-            "--no-figures", "--out"]
+    base = ["train", "--kind", "classical", "--modes", "1", "--epochs", "1", "--no-figures",
+            "--out"]  # not --quiet: the outcome line is what this test reads
     assert main(base + [str(out), "--seeds", "1"]) == 0
     assert "1 runs trained, 0 already done" in capsys.readouterr().err
     assert main(base + [str(out), "--seeds", "2"]) == 0  # seed 0 is there: only seed 1 trains

@@ -32,6 +32,11 @@ LINE_INTERVAL_S = 60.0
 LINE_STEP = 0.1
 
 
+def _now() -> float:
+    """The clock of the ``lines`` form (monotonic seconds; a test may replace it)."""
+    return time.monotonic()
+
+
 def progress_mode(enabled: bool | str | None, stream=None) -> Mode:
     """The form of progress for ``enabled``: ``True`` or ``"bar"`` a bar, ``False`` or ``"off"``
     nothing, ``"lines"`` plain lines, ``None`` (or ``"auto"``) a bar when ``stream`` (default
@@ -81,7 +86,7 @@ class ProgressBar:
         self.unit = unit
         self.mode: Mode = progress_mode(enabled)
         self.interval_s = float(interval_s)
-        self._t0 = time.monotonic()
+        self._t0 = _now()
         self._last_line = self._t0
         self._next_step = self._step_after(self.value)
         self._bar = None
@@ -104,7 +109,7 @@ class ProgressBar:
 
     def elapsed(self) -> float:
         """Seconds since this bar started."""
-        return time.monotonic() - self._t0
+        return _now() - self._t0
 
     def eta(self) -> float:
         """Seconds left at the rate of this session (``nan`` before anything is done)."""
@@ -125,7 +130,7 @@ class ProgressBar:
 
     def _print(self, text: str) -> None:
         print(text, file=sys.stderr, flush=True)
-        self._last_line = time.monotonic()
+        self._last_line = _now()
 
     # ---- the interface -------------------------------------------------------------------
     def set(self, value: float, detail: str = "") -> None:
@@ -140,7 +145,7 @@ class ProgressBar:
                 self._bar.set_postfix_str(detail, refresh=False)
         self.value = value
         if self.mode == "lines" and advanced:
-            now = time.monotonic()
+            now = _now()
             if value >= self._next_step or now - self._last_line >= self.interval_s:
                 self._next_step = self._step_after(value)
                 if value < self.total:  # the last line is done()'s
