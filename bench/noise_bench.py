@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"# trained A and B, {args.epochs} epochs x {args.seeds} seeds: {t_train:.1f} s "
               "(not counted)", file=sys.stderr)
     out = Path(args.out) if args.out else Path(tmp.name) / "noise"
-    cmd = ["noise", str(folder), "--per-gate", "--out", str(out), "-q"]
+    cmd = ["noise", str(folder), "--per-gate", "-o", str(out), "-q"]
     times, cpu = [], []
     for _ in range(2):
         t0, c0 = time.perf_counter(), time.process_time()

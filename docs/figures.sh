@@ -18,18 +18,18 @@ for f in fig1d fig3a fig3b fig3c; do cp "$tmp/report/$f.png" "docs/report_$f.png
 cp "$tmp/report/activations.png" docs/report_fig2_activations.png
 
 # Fig. 2a-e: networks A and B, 10 seeds each, the trained panels at the paper's epoch 195
-hybridcv compare --checkpoint-epochs 1,195 --epoch 195 --out "$tmp/compare" --quiet
+hybridcv compare --checkpoint-epochs 1,195 --epoch 195 -o "$tmp/compare" --quiet
 cp "$tmp/compare/accuracy_curves.png" docs/compare_accuracy_curves.png
 cp "$tmp/compare/activations.png" docs/compare_activations.png
 
 # Fig. 4a/4b: the compare runs' networks at epoch 195 under weight noise
-hybridcv noise "$tmp/compare" --per-gate --epoch 195 --out "$tmp/noise" -q
+hybridcv noise "$tmp/compare" --per-gate --epoch 195 -o "$tmp/noise" -q
 cp "$tmp/noise/fig4a_enob.png" docs/noise_fig4a.png
 cp "$tmp/noise/fig4b_enob_per_gate.png" docs/noise_fig4b.png
 
 # The ENOB distribution: every well-trained network A of the study x 3 noise seeds
 hybridcv noise data/studies/paper.jsonl.gz --modes 2 --layers 1 --cutoff 11 --distribution \
-  --per-gate --noise-seeds 3 --out "$tmp/enob" -q
+  --per-gate --noise-seeds 3 -o "$tmp/enob" -q
 cp "$tmp/enob/fig4c_enob_distribution.png" docs/report_enob_distribution.png
 
 # The supplement's gate progression: network A (cutoff 11, seed 0), validation sample 0

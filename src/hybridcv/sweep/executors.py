@@ -143,7 +143,7 @@ def write_manifest(study: Study, study_dir: str | os.PathLike,
     A folder holding a *different* study definition is refused (``ValueError``) unless ``force``:
     ``True`` replaces that manifest; ``"same-name"`` (the CLI's one-job commands) replaces it
     only when it is a study of the same name, and otherwise leaves it and writes nothing, so
-    ``hybridcv train --out`` into a study folder adds runs without hiding the study. Records are
+    ``hybridcv train -o`` into a study folder adds runs without hiding the study. Records are
     keyed by run id, so mixing them is safe; only ``sweep status`` would mislead.
     """
     path = Path(study_dir) / MANIFEST

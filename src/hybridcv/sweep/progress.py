@@ -89,6 +89,7 @@ class ProgressBar:
         self._t0 = _now()
         self._last_line = self._t0
         self._next_step = self._step_after(self.value)
+        self._ref: tuple[float, float] | None = None  # (time, value) of the first advance
         self._bar = None
         if self.mode == "bar":
             from tqdm.auto import tqdm
@@ -112,11 +113,18 @@ class ProgressBar:
         return _now() - self._t0
 
     def eta(self) -> float:
-        """Seconds left at the rate of this session (``nan`` before anything is done)."""
+        """Seconds left at the rate since the first advance of this session (so a first
+        compilation does not count as work), else since the start; ``nan`` before anything is
+        done."""
+        left = max(self.total - self.value, 0.0)
+        if self._ref is not None:
+            t_ref, v_ref = self._ref
+            if self.value > v_ref and _now() > t_ref:
+                return left * (_now() - t_ref) / (self.value - v_ref)
         done = self.value - self.initial
         if done <= 0:
             return float("nan")
-        return max(self.total - self.value, 0.0) * self.elapsed() / done
+        return left * self.elapsed() / done
 
     def line(self, detail: str = "", finished: str = "") -> str:
         """One plain progress line: ``desc: [finished | detail  ]V/T units  elapsed  eta``."""
@@ -138,6 +146,8 @@ class ProgressBar:
         0.83``) says where the current unit stands, in the bar's postfix or the plain line."""
         value = max(float(value), self.value)
         advanced = value > self.value
+        if advanced and self._ref is None:
+            self._ref = (_now(), value)
         if self._bar is not None:
             if advanced:
                 self._bar.update(value - self.value)
@@ -155,15 +165,19 @@ class ProgressBar:
         """A unit of work finished (``what``: a task id, a curve): move to ``value`` and, in the
         lines form, always write a line."""
         value = max(float(value), self.value)
+        if self.mode == "lines":
+            self.value = value
+            self._next_step = self._step_after(value)
+            self._print(self.line(finished=what or "-"))
+            if self._ref is None:
+                self._ref = (_now(), value)
+            return
         if self._bar is not None:
             if value > self.value:
                 self._bar.update(value - self.value)
             if what:
                 self._bar.set_postfix_str(what, refresh=False)
         self.value = value
-        if self.mode == "lines":
-            self._next_step = self._step_after(value)
-            self._print(self.line(finished=what or "-"))
 
     def note(self, text: str) -> None:
         """A line on stderr that does not break the bar."""
