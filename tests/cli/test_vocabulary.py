@@ -231,7 +231,7 @@ def test_redirected_train_logs_lines_and_quiet_logs_nothing(tmp_path, capsys):
     carriage returns; with -q nothing at all."""
     argv = ["train", "--kind", "classical", "--modes", "1", "--seeds", "1", "--epochs", "20",
             "--no-figures"]
-    assert main([*argv, "-o", str(tmp_path / "a")]) == 0
+    assert main([*argv, "--out", str(tmp_path / "a")]) == 0  # the old spelling still works
     err = capsys.readouterr().err
     assert "\r" not in err
     epochs = re.findall(r"^train: epoch (\d+)/20  loss [\d.]+  acc [\d.]+  .*elapsed .*eta",
@@ -240,6 +240,42 @@ def test_redirected_train_logs_lines_and_quiet_logs_nothing(tmp_path, capsys):
     assert re.search(r"^train: 1/1 runs done \(classical-M1-L1-s0\)  elapsed", err, re.M)
     assert main([*argv, "-o", str(tmp_path / "b"), "-q"]) == 0
     assert capsys.readouterr() == ("", "")
+
+
+def test_redirected_noise_logs_a_line_per_curve_and_quiet_nothing(tmp_path, capsys):
+    """Issue 14, Why 7 for ``noise``: untrained classical records (no training), two curves;
+    redirected, one plain line per finished curve and no carriage return; -q: nothing."""
+    import jax
+
+    from hybridcv.models.network import init_params
+    from hybridcv.models.spec import ClassicalSpec
+    from hybridcv.records import tree_to_lists, write_record
+    from hybridcv.train.loop import TrainConfig
+
+    spec = ClassicalSpec(1, 1)
+    for seed in (0, 1):
+        params = tree_to_lists(init_params(spec, jax.random.PRNGKey(seed), None))
+        acc = [0.25, 0.5 + seed / 10]
+        rec = {"record_version": 1, "spec": spec.to_dict(), "a_max": None,
+               "train_config": TrainConfig(epochs=1).to_dict(), "n_params": spec.n_params,
+               "seed": seed, "metrics": {"train_acc": acc, "val_acc": acc, "train_loss": [1, 1],
+                                         "val_loss": [1, 1], "min_trace": [1.0, 1.0]},
+               "max_val_acc": acc[1], "final_val_acc": acc[1], "final_train_acc": acc[1],
+               "initial_params": params, "params": params}
+        rec["run_id"] = record_run_id(rec)
+        write_record(tmp_path / "runs-folder", rec)
+    argv = ["noise", str(tmp_path / "runs-folder"), "--bits-min", "1", "--bits-max", "4",
+            "--bits-step", "3", "--draws", "2", "--no-figures", "--select", "best"]
+    assert main([*argv, "--out", str(tmp_path / "n1")]) == 0
+    err = capsys.readouterr().err
+    assert "\r" not in err
+    assert re.search(r"^noise: 1/1 curves done \(classical/all\)  elapsed \d:\d\d:\d\d  eta",
+                     err, re.M), err
+    assert main([*argv, "-o", str(tmp_path / "n2"), "-q"]) == 0
+    assert capsys.readouterr() == ("", "")
+    assert main([*argv, "-o", str(tmp_path / "n3"), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert [(c["kind"], c["group"]) for c in got["curves"]] == [("classical", "all")]
 
 
 def test_progress_lines_are_throttled(monkeypatch, capsys):

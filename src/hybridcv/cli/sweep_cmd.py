@@ -55,6 +55,13 @@ one of the paper's ambiguities resolved the other way):
   # optional spec keys: hybrid a_max, encoding_order, amplitude_init, legacy_block_scaling,
   # dtype; classical input_activation
 
+A packaged name wins over a same-named local folder or file unless it is given as a path
+(./smoke, studies/smoke, my.toml); the command then says which it took.
+
+progress (stderr): a bar on a terminal; redirected to a log, a plain line per finished task and
+about every tenth of the work (epoch, loss, accuracy, runs done, elapsed, ETA); --no-progress
+or -q: none. --json prints the outcome as JSON on stdout, -q nothing but warnings and errors.
+
 executors (all write into the same study folder, which workers must see):
   (default)                 in this process, one task after another
   --workers N               a Dask LocalCluster of N processes, one thread each
