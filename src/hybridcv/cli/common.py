@@ -397,16 +397,18 @@ def diverged_outcome(records: list[dict], what: str = "runs") -> tuple[list[dict
 EXIT_DIVERGED = 3
 
 
-def study_records(study: Any) -> list[dict] | None:
+def study_records(study: Any, args: argparse.Namespace | None = None) -> list[dict] | None:
     """The records of ``study``'s runs, in study order (sizes as listed, seeds in order), or
-    ``None`` (with a note on stderr) while some are missing, as after one shard of several."""
+    ``None`` (with a note on stderr, not with ``args.quiet``) while some are missing, as after
+    one shard of several."""
     from hybridcv.records import has_record, read_record, record_path
 
     out = Path(study.output)
     runs = study.runs()
     have = [r for r in runs if has_record(out, r.run_id)]
     if len(have) < len(runs):
-        print(f"hybridcv: {len(have)} of {len(runs)} runs are in {out}; the summary waits for "
-              "the rest (run the other shards, or the command again)", file=sys.stderr)
+        if args is None or not is_quiet(args):
+            print(f"hybridcv: {len(have)} of {len(runs)} runs are in {out}; the summary waits "
+                  "for the rest (run the other shards, or the command again)", file=sys.stderr)
         return None
     return [read_record(record_path(out, r.run_id), run_id=r.run_id) for r in runs]

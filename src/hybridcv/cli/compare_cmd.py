@@ -92,8 +92,9 @@ def run(args: argparse.Namespace) -> int:
     result = run_study_args(study, args, progress=progress_of(args), force="same-name")
     if not result.ok:
         return 1
-    records = study_records(study)
-    if records is None:
+    records = study_records(study, args)
+    if records is None:  # another shard has the rest
+        emit(args, None, {"output": str(out), "complete": False, "study": result.to_dict()})
         return 0
     records, code = diverged_outcome(records)
     if code is not None:
