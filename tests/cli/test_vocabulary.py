@@ -164,6 +164,18 @@ def test_sweep_run_status_collect_json_and_quiet(fake_training, tmp_path, capsys
     assert capsys.readouterr() == ("", "")
 
 
+def test_restore_defaults_to_where_sweep_run_resumes(fake_training, tmp_path, monkeypatch,
+                                                     capsys):
+    monkeypatch.chdir(tmp_path)
+    assert main(["sweep", "run", "smoke", "-o", str(tmp_path / "s"), "-q"]) == 0
+    assert main(["sweep", "collect", str(tmp_path / "s"), "--format", "records", "-q"]) == 0
+    assert main(["sweep", "restore", str(tmp_path / "s" / "results.jsonl.gz"), "--json"]) == 0
+    got = json.loads(capsys.readouterr().out)
+    assert (got["output"], got["written"], got["present"]) == ("studies/smoke", 6, 0)
+    assert main(["sweep", "run", "smoke", "--no-progress"]) == 0  # resumes it: nothing to train
+    assert "0 runs trained, 6 already done" in capsys.readouterr().err
+
+
 def test_json_and_quiet_exclude_each_other(capsys):
     assert main(["sweep", "status", "x", "--json", "-q"]) == 2
     assert "not allowed with argument" in capsys.readouterr().err

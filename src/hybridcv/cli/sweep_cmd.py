@@ -169,8 +169,9 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                     "bundle stopped. Records already in the folder are kept.")
     rs.add_argument("bundle", metavar="BUNDLE", help="records bundle (*.jsonl.gz)")
     rs.add_argument("--output", "-o", metavar="DIR",
-                    help="study folder (default: the 'output' of the bundle's study, where "
-                         "'sweep run NAME' resumes it; ./NAME for a bundle without a study)")
+                    help="study folder (default: for a packaged study NAME its output, "
+                         "where 'sweep run NAME' resumes it; studies/NAME for another study; "
+                         "./STEM for a bundle STEM.jsonl.gz without a study)")
     add_result_args(rs, json_help="print the records written and present as JSON")
     rs.set_defaults(func=run)
     return p

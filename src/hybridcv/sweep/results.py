@@ -299,16 +299,21 @@ def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLi
 
 
 def default_restore_dir(bundle: str | os.PathLike) -> Path:
-    """Where ``sweep restore`` writes a bundle without ``--output``: the ``output`` folder of
-    the bundle's study (where ``sweep run NAME`` resumes it), or ``./NAME`` for a bundle
-    ``NAME.jsonl.gz`` that carries no study manifest."""
+    """Where ``sweep restore`` writes a bundle without ``--output``: for the bundle of a
+    packaged study NAME that study's output (``studies/paper``: where ``sweep run NAME``
+    resumes it), for another study ``studies/NAME`` (a study file's default output), and
+    ``./STEM`` for a bundle ``STEM.jsonl.gz`` that carries no study manifest. (The output
+    folder recorded in the manifest is a path on the machine that ran the study.)"""
     from hybridcv.records import BUNDLE_SUFFIX, read_bundle
+    from hybridcv.sweep.study_file import load_study, packaged_studies
 
     head, _ = read_bundle(bundle)
     study = (head.get("manifest") or {}).get("study") or {}
-    output = study.get("output")
-    if isinstance(output, str) and output.strip():
-        return Path(output)
+    name = study.get("name")
+    if isinstance(name, str) and name:
+        if name in packaged_studies():
+            return Path(load_study(name).output)
+        return Path("studies") / name
     return Path(Path(bundle).name.removesuffix(BUNDLE_SUFFIX))
 
 
