@@ -252,3 +252,11 @@ def test_report_draws_fig2_of_networks_a_and_b_from_the_runs(tmp_path, capsys, m
                                  ("hybrid", 2, "initial_params"), ("hybrid", 2, "params")]
     assert main(["report", str(folder), "-o", str(tmp_path / "r2"), "--no-fig2"]) == 0
     assert "accuracy_curves" not in (tmp_path / "r2" / "report.html").read_text()
+
+
+def test_footer_names_an_old_record_s_device_readably():
+    from hybridcv.analysis.report_sections import footer_html
+
+    foot = footer_html({"command": "c", "created": "d", "machine": None, "versions": {}},
+                       {"device": "cpu:cpu", "versions": {"jax": "0.10"}})
+    assert "on cpu;" in foot and "cpu:cpu" not in foot

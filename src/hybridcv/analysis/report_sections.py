@@ -24,6 +24,7 @@ from hybridcv.analysis.report_tables import (
     enob_distribution_display,
     noise_display,
 )
+from hybridcv.records import readable_device
 
 __all__ = ["Section", "compare_section", "enob_distribution_section", "footer_html",
            "networks_section", "noise_section", "report_provenance"]
@@ -172,7 +173,8 @@ def footer_html(report: Mapping[str, Any], data: Mapping[str, Any] | None = None
         if data.get("created"):
             parts.append(f"collected {e(str(data['created']))}")
         if data.get("machine") or data.get("device"):
-            parts.append(f"on {e(_machine(data.get('machine')) or str(data.get('device')))}")
+            where = _machine(data.get("machine")) or str(readable_device(data.get("device")))
+            parts.append(f"on {e(where)}")
         if data.get("versions"):
             parts.append(e(_kv(data["versions"])))
         items.append(f"<li>The runs: {'; '.join(parts)}.</li>")
