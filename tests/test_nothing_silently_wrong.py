@@ -311,6 +311,27 @@ def test_a_record_of_another_run_under_a_name_is_damaged(fake_training, tmp_path
         load_records(tmp_path)
 
 
+def test_a_damaged_record_is_not_done_and_the_next_run_retrains_it(fake_training, tmp_path,
+                                                                   capsys):
+    """Case 3 without the new wording or fields: a truncated record is not a finished run for
+    ``sweep status``, and the next ``sweep run`` of the study trains that run (and only it) again,
+    giving the record a clean run gives."""
+    run_study(SMOKE, tmp_path, progress=False)
+    bad = sorted((tmp_path / RUNS_DIR).glob("*.json"))[1]
+    clean = json.loads(bad.read_text())
+    _truncate(bad)
+    assert (study_status(tmp_path).done, study_status(tmp_path).pending) == (5, 0)
+    assert main(["sweep", "status", str(tmp_path)]) == 0
+    assert "5 done" in capsys.readouterr().out
+    fake_training.clear()
+    assert main(["sweep", "run", "smoke", "--output", str(tmp_path), "--no-progress"]) == 0
+    assert fake_training == [(clean["spec"]["kind"], [clean["seed"]])]  # that run alone
+    healed = json.loads(bad.read_text())
+    healed.pop("ensemble_size"), clean.pop("ensemble_size")
+    assert healed == clean
+    assert study_status(tmp_path).done == 6
+
+
 # ---- 4. simulate: no NaN, no numpy warnings ----------------------------------------------------
 @pytest.mark.parametrize("amplitude, message", [
     (1e30, "overflowed (NaN or inf) at op 0 (Dgate [1e+30, 0.0] on modes [0])"),
@@ -356,6 +377,32 @@ def test_a_newer_record_is_not_counted_done_nor_trained_over(fake_training, tmp_
     fake_training.clear()
     assert main(["sweep", "run", str(tmp_path), "--no-progress"]) == 0
     assert "cannot read (a newer record_version?) are left alone" in capsys.readouterr().err
+    assert fake_training == [] and json.loads(path.read_text())["record_version"] == 99
+
+
+def test_a_record_of_an_unknown_version_is_not_counted_done(fake_training, tmp_path, capsys):
+    """Case 5 without the new fields: a record_version-99 file is not a finished run for
+    ``sweep status``, and every reader refuses it, naming the file and the versions it reads."""
+    run_study(SMOKE, tmp_path, progress=False)
+    path = sorted((tmp_path / RUNS_DIR).glob("*.json"))[0]
+    rec = json.loads(path.read_text())
+    rec["record_version"] = 99
+    path.write_text(json.dumps(rec))
+    assert study_status(tmp_path).done == 5
+    assert main(["sweep", "status", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "5 done" in out and "6 done" not in out
+    readable = ", ".join(map(str, READABLE_VERSIONS))
+    for argv in (["report", str(tmp_path), "-o", str(tmp_path / "rep")],
+                 ["sweep", "collect", str(tmp_path), "-o", str(tmp_path / "tab")],
+                 ["noise", str(tmp_path), "-q"]):
+        assert main(argv) == 2, argv
+        line = one_line_error(capsys)
+        assert path.name in line and "record_version 99 is not readable" in line, argv
+        assert f"(it reads {readable})" in line, argv
+    fake_training.clear()
+    assert main(["sweep", "run", "smoke", "--output", str(tmp_path), "--no-progress"]) == 0
+    assert "0 runs trained, 5 already done, 1 unreadable (left alone)" in capsys.readouterr().err
     assert fake_training == [] and json.loads(path.read_text())["record_version"] == 99
 
 
@@ -405,7 +452,8 @@ def fake(spec, config, seeds, *a, **k):
 
 run_mod.train_records = fake
 res = run_study(SMOKE, sys.argv[1], progress=False)
-print(json.dumps([sum(trained), res.trained, res.already_done, len(res.left)]))
+print(json.dumps([sum(trained), res.trained, res.already_done,
+                  len(getattr(res, "left", []))]))
 """
 
 

@@ -364,6 +364,8 @@ def format_result(result: Any) -> str:
     parts = [f"{result.trained} runs trained"
              + (f" ({result.diverged} diverged)" if result.diverged else ""),
              f"{result.already_done} already done"]
+    if result.unreadable:
+        parts.append(f"{result.unreadable} unreadable (left alone)")
     if result.left:
         holders = "; ".join(sorted({h for _, h, _ in result.left}))
         parts.append(f"{sum(n for *_, n in result.left)} runs in {len(result.left)} tasks left "

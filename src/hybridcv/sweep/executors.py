@@ -333,7 +333,8 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
         todo.append((t, task_payload(t, study, out_dir, compile_cache,
                                      progress_files=executor != "local"), n))
     n_missing = plan.n_missing
-    result = SweepResult(out_dir, planned, planned - n_missing)
+    result = SweepResult(out_dir, planned, planned - n_missing - len(plan.unreadable),
+                         unreadable=len(plan.unreadable))
     if on_plan is not None:
         on_plan(plan)
     if not todo:

@@ -228,6 +228,8 @@ class SweepResult:
     left: list[tuple[str, str, int]] = field(default_factory=list)
     #: damaged records moved aside (to ``<study>/damaged/``) and trained again
     moved_aside: list[str] = field(default_factory=list)
+    #: records of a version this hybridcv cannot read (left alone: neither done nor retrained)
+    unreadable: int = 0
 
     @property
     def ok(self) -> bool:
@@ -251,5 +253,5 @@ class SweepResult:
                 "failed": [{"task_id": t, "error": m} for t, m in self.failed],
                 "left_to_other_writers": [{"task_id": t, "holder": h, "runs": n}
                                           for t, h, n in self.left],
-                "moved_aside": list(self.moved_aside),
+                "moved_aside": list(self.moved_aside), "unreadable": self.unreadable,
                 "wall_time_s": round(self.wall_time_s, 3)}
