@@ -22,7 +22,14 @@ from hybridcv.models.hybrid import Forward, hybrid_forward, quantum_layer
 from hybridcv.models.lossy import IDEAL, LossModel
 from hybridcv.models.network import clip_params, forward, init_params, l1_amplitudes
 from hybridcv.models.param_shift import parameter_shift_forward, parameter_shift_grad
-from hybridcv.models.spec import ClassicalSpec, HybridSpec, Spec, make_spec, spec_from_dict
+from hybridcv.models.spec import (
+    ClassicalSpec,
+    HybridSpec,
+    Spec,
+    make_spec,
+    require_a_max,
+    spec_from_dict,
+)
 from hybridcv.models.vocab import (
     AMPLITUDE_NAMES,
     CV_NAMES,
@@ -40,5 +47,5 @@ __all__ = [
     "classical_parameter_count", "classical_widths", "clip_params", "count_parameters",
     "cv_shapes", "find_a_max", "forward", "hybrid_forward", "hybrid_parameter_count",
     "init_params", "l1_amplitudes", "make_forward", "make_spec", "parameter_shift_forward",
-    "parameter_shift_grad", "quantum_layer", "resolve_a_max", "spec_from_dict",
+    "parameter_shift_grad", "quantum_layer", "require_a_max", "resolve_a_max", "spec_from_dict",
 ]

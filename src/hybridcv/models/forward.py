@@ -23,7 +23,7 @@ from hybridcv.models.hybrid import Forward, hybrid_forward
 from hybridcv.models.lossy import IDEAL, METHODS, LossModel
 from hybridcv.models.network import forward as plain_forward
 from hybridcv.models.param_shift import parameter_shift_forward
-from hybridcv.models.spec import HybridSpec, Spec
+from hybridcv.models.spec import HybridSpec, Spec, require_a_max
 
 #: how the quantum layer is differentiated: backpropagation through the simulation, or the
 #: hardware-compatible parameter-shift rules (docs/method.md A19)
@@ -37,8 +37,9 @@ def make_forward(spec: Spec, a_max: float | None, loss: LossModel | None = None,
                  method: str = "auto") -> ForwardFn:
     """The forward function of ``spec`` under ``loss`` (None: ideal) with ``gradient``.
 
-    ``ValueError`` for a lossy or parameter-shift classical network (no photons, no quantum
-    layer), a hybrid one without a resolved ``a_max``, parameter shift combined with loss or
+    ``a_max=None`` takes ``spec.a_max``. ``ValueError`` for a lossy or parameter-shift classical
+    network (no photons, no quantum layer), a hybrid one with neither ``a_max`` nor
+    ``spec.a_max``, parameter shift combined with loss or
     shots (the shift rules are for the ideal circuit), or an unknown gradient or method.
     """
     loss = IDEAL if loss is None else loss
@@ -54,8 +55,7 @@ def make_forward(spec: Spec, a_max: float | None, loss: LossModel | None = None,
             raise ValueError(f"gradient {gradient!r} needs a hybrid spec (a {spec.kind} "
                              "network has no quantum layer)")
         return lambda p, x, key: plain_forward(spec, p, x)
-    if a_max is None:
-        raise ValueError("a hybrid network needs a resolved a_max (see resolve_a_max)")
+    a_max = require_a_max(spec, a_max, "make_forward")
     if gradient == "parameter_shift":
         if not loss.ideal:
             raise ValueError("gradient 'parameter_shift' needs the ideal circuit: no --loss, "

@@ -36,7 +36,7 @@ from hybridcv.fock.homodyne import DEFAULT_GRID
 from hybridcv.fock.loss import apply_loss_all
 from hybridcv.models.dense import init_dense
 from hybridcv.models.lossy import IDEAL, METHODS, LossModel, homodyne_readout
-from hybridcv.models.spec import HybridSpec
+from hybridcv.models.spec import HybridSpec, require_a_max
 from hybridcv.models.vocab import (
     AMPLITUDE_NAMES,
     CV_NAMES,
@@ -79,22 +79,27 @@ def init_hybrid(spec: HybridSpec, key: jax.Array, a_max: float) -> dict:
     }
 
 
-def encoding_scale(spec: HybridSpec, a_max: float) -> np.ndarray:
+def encoding_scale(spec: HybridSpec, a_max: float | None = None) -> np.ndarray:
     """Scale vector applied after the sigmoid, length 5M, in the order the encoder reads it.
 
     Mode-major ``[a_max, 2pi, a_max, 2pi, 2pi] * M`` (paper, A4). With
     ``legacy_block_scaling`` the authors' quirk: five contiguous blocks of M scaled
     ``[a_max, 2pi, a_max, 2pi, 2pi]`` but read mode-major (equal only for M = 1).
+    ``a_max=None`` takes ``spec.a_max``; ``ValueError`` when neither is set
+    (:func:`hybridcv.models.spec.require_a_max`), so no ``None`` ever reaches the scale.
     """
-    per = np.array([a_max if k == "amp" else TWO_PI for k in FEATURE_SCALES])
+    a_max = require_a_max(spec, a_max, "the encoding layer")
+    per = np.array([a_max if k == "amp" else TWO_PI for k in FEATURE_SCALES], np.float64)
     if spec.legacy_block_scaling:
         return np.repeat(per, spec.modes)
     return np.tile(per, spec.modes)
 
 
-def encode(spec: HybridSpec, params: dict, x: jax.Array, a_max: float) -> jax.Array:
+def encode(spec: HybridSpec, params: dict, x: jax.Array, a_max: float | None = None
+           ) -> jax.Array:
     """Input layer and sigmoid scaling: ``(B, 8) -> (B, M, 5)`` gate parameters
-    ``(r_S, phi_S, a_D, phi_D, kappa)`` per mode (:data:`hybridcv.models.vocab.FEATURES`)."""
+    ``(r_S, phi_S, a_D, phi_D, kappa)`` per mode (:data:`hybridcv.models.vocab.FEATURES`),
+    ``sigmoid(x W + b) * encoding_scale(spec, a_max)`` (``a_max=None``: ``spec.a_max``)."""
     y = x @ params["dense_in"]["kernel"] + params["dense_in"]["bias"]
     scale = jnp.asarray(encoding_scale(spec, a_max), y.dtype)
     return (jax.nn.sigmoid(y) * scale).reshape(y.shape[0], spec.modes, N_FEATURES)
@@ -181,11 +186,12 @@ def readout(params: dict, xq: jax.Array, trace: jax.Array) -> Forward:
     return Forward(jax.nn.softmax(logits, axis=-1), xq, trace)
 
 
-def hybrid_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float,
+def hybrid_forward(spec: HybridSpec, params: dict, x: jax.Array, a_max: float | None = None,
                    loss: LossModel = IDEAL, key: jax.Array | None = None,
                    n_grid: int = DEFAULT_GRID, method: str = "auto") -> Forward:
     """Forward pass on a batch ``x (B, n_in)``: Fock simulation at ``spec.cutoff``, pure-state
-    unless ``loss`` (a :class:`~hybridcv.models.lossy.LossModel`) puts loss in the circuit."""
+    unless ``loss`` (a :class:`~hybridcv.models.lossy.LossModel`) puts loss in the circuit.
+    ``a_max=None`` takes ``spec.a_max`` (``ValueError`` naming the fix when that is None too)."""
     xq, tr = quantum_layer(spec, encode(spec, params, x, a_max), params["cv"], loss, key,
                            n_grid, method)
     return readout(params, xq, tr)

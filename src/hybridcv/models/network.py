@@ -9,23 +9,32 @@ import jax.numpy as jnp
 from hybridcv.models.classical import classical_forward, init_classical
 from hybridcv.models.dense import clip_dense
 from hybridcv.models.hybrid import Forward, hybrid_forward, init_hybrid
-from hybridcv.models.spec import HybridSpec, Spec
+from hybridcv.models.spec import HybridSpec, Spec, require_a_max
 from hybridcv.models.vocab import AMPLITUDE_NAMES
 
 
 def init_params(spec: Spec, key: jax.Array, a_max: float | None = None) -> dict:
-    """Initial parameters for ``spec`` from a PRNG key (hybrid nets need the resolved a_max)."""
+    """Initial parameters for ``spec`` from a PRNG key (docs/method.md §2.5, §3).
+
+    A hybrid network draws its CV amplitudes on ``[0, a_max]``: ``a_max`` when given, else
+    ``spec.a_max``; ``ValueError`` naming the fix when neither is set
+    (:func:`hybridcv.models.spec.require_a_max`). Classical networks ignore ``a_max``."""
     if isinstance(spec, HybridSpec):
-        if a_max is None:
-            raise ValueError("a hybrid network needs a resolved a_max (see resolve_a_max)")
-        return init_hybrid(spec, key, a_max)
+        return init_hybrid(spec, key, require_a_max(spec, a_max, "init_params"))
     return init_classical(spec, key)
 
 
 def forward(spec: Spec, params: dict, x: jax.Array, a_max: float | None = None) -> Forward:
-    """``Forward(probs, xq, trace)`` for a batch ``x (B, n_in)``."""
+    """The plain forward pass, ``Forward(probs (B, n_out), xq, trace (B,))`` for a batch
+    ``x (B, n_in)``.
+
+    Hybrid: ``softmax(<x>(x) W + b)`` with ``<x>`` the homodyne readout of the quantum layer
+    (docs/method.md §2), run with ``a_max`` when given, else ``spec.a_max``; ``ValueError``
+    naming the fix when neither is set (never a NaN). ``xq (B, M)`` is ``<x>`` per mode and
+    ``trace`` the state's norm in the cutoff (truncation diagnostic). Classical: ``xq`` holds
+    the last hidden activations and ``trace`` is all ones."""
     if isinstance(spec, HybridSpec):
-        return hybrid_forward(spec, params, x, a_max)
+        return hybrid_forward(spec, params, x, require_a_max(spec, a_max, "forward"))
     return classical_forward(spec, params, x)
 
 

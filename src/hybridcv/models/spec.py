@@ -7,6 +7,7 @@ Same spec + same seed = same result. Specs validate on construction, so bad valu
 from __future__ import annotations
 
 import math
+import numbers
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
@@ -134,6 +135,30 @@ class ClassicalSpec:
 
 
 Spec = HybridSpec | ClassicalSpec
+
+#: what to do when a hybrid network has no a_max (the message of :func:`require_a_max`)
+A_MAX_FIX = ("pass a_max=..., build the spec with HybridSpec(..., a_max=...), or run the "
+             "trace-threshold search: HybridSpec(..., a_max=hybridcv.models.resolve_a_max(spec))")
+
+
+def require_a_max(spec: HybridSpec, a_max: float | None = None, what: str = "this") -> float:
+    """The encoding amplitude bound a hybrid network runs with: ``a_max`` when given, else
+    ``spec.a_max``.
+
+    a_max scales the encoding amplitudes, ``r_S = a_D = a_max * sigmoid(y)`` (docs/method.md
+    §2.2), so there is no network without it: ``ValueError`` when neither is set (naming the
+    fix: :data:`A_MAX_FIX`) and for a value that is not a finite number > 0 — never a NaN
+    later. ``what`` names the caller in the message. A traced value (inside ``jit``) is
+    returned unchecked."""
+    if a_max is None:
+        a_max = spec.a_max
+    if a_max is None:
+        raise ValueError(f"{what} needs a_max for the hybrid M={spec.modes} L={spec.layers} at "
+                         f"cutoff {spec.cutoff} (the spec has a_max=None): {A_MAX_FIX}")
+    if isinstance(a_max, bool) or (isinstance(a_max, numbers.Real)
+                                   and not (math.isfinite(a_max) and a_max > 0)):
+        raise ValueError(f"a_max must be a finite number > 0, got {a_max!r}")
+    return a_max
 
 
 def check_sane(spec: Spec) -> None:
