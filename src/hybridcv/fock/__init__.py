@@ -8,8 +8,9 @@ the template blocks, gate sequences and their one runner), ``kernel`` and ``nati
 kernel runs a gate sequence; the compiled CPU kernel), ``kets`` (pure-state readout),
 ``density`` (the density-matrix layout), ``loss`` (the pure-loss channel), ``homodyne``
 (x-quadrature density and sampling), ``moments`` (per-mode moments of either layout),
-``simulate`` (the reference op format, checked and run), ``wigner`` (Wigner functions, NumPy,
-for figures and checks), ``validate`` (argument checks).
+``simulate`` (the reference op format, checked and run: :func:`simulate` with NumPy out for
+inspection, :func:`simulate_jax` with JAX arrays out, differentiable), ``wigner`` (Wigner
+functions, NumPy, for figures and checks), ``validate`` (argument checks).
 """
 
 from hybridcv.fock import density, homodyne, kets, loss, moments
@@ -62,10 +63,17 @@ from hybridcv.fock.kets import (
 from hybridcv.fock.loss import apply_loss, loss_kraus
 from hybridcv.fock.moments import mode_moments, state_moments
 from hybridcv.fock.native import apply_gates_native, native_available
-from hybridcv.fock.simulate import SimulationResult, parse_ops, simulate
+from hybridcv.fock.simulate import (
+    JaxSimulationResult,
+    SimulationResult,
+    parse_ops,
+    simulate,
+    simulate_jax,
+)
 
 __all__ = [
-    "DTYPES", "HBAR", "KERNELS", "LOSS_GATE", "Gate", "Op", "SimulationResult", "apply_diagonal",
+    "DTYPES", "HBAR", "KERNELS", "LOSS_GATE", "Gate", "JaxSimulationResult", "Op",
+    "SimulationResult", "apply_diagonal",
     "apply_gates", "apply_gates_native", "apply_loss", "apply_matrix", "apply_to_dm",
     "apply_to_ket", "apply_two_mode_blocks", "beamsplitter", "beamsplitter_blocks",
     "coherent_column", "cv_layer_gates", "cv_layer_ops", "density", "displacement",
@@ -74,6 +82,7 @@ __all__ = [
     "kets", "loss", "loss_kraus", "mean_photon", "mode_moments", "moments", "native_available",
     "parse_ops", "photon_variance", "product_ket", "quad_p", "quad_variances", "quad_x",
     "quad_x_all", "real_dtype", "rectangular_mesh_pairs", "reduced_dm", "resolve_kernel",
-    "rotation", "rotation_diag", "run_ops", "sample_homodyne", "simulate", "squeezing",
+    "rotation", "rotation_diag", "run_ops", "sample_homodyne", "simulate", "simulate_jax",
+    "squeezing",
     "state_moments", "trace", "vacuum", "x64_for",
 ]

@@ -1,4 +1,15 @@
-"""Public entry point: simulate a circuit written in the reference op format.
+"""Public entry points: simulate a circuit written in the reference op format.
+
+Two functions, one circuit:
+
+* :func:`simulate` — the checked, inspecting entry point (the CLI's ``hybridcv simulate``):
+  every value is validated, the result comes back as **NumPy** (:class:`SimulationResult`) and
+  an overflow is a :class:`~hybridcv.errors.NonFiniteError` naming the op. Not differentiable:
+  ``jax.grad`` through it fails (its values leave JAX).
+* :func:`simulate_jax` — the **differentiable** entry point: the same circuit and the same
+  outputs as **JAX arrays** (:class:`JaxSimulationResult`), usable under ``jax.jit``,
+  ``jax.grad`` and ``jax.vmap``; gate parameters may be traced values. No overflow check (a
+  traced value cannot be inspected): read ``norm``, or run :func:`simulate` once.
 
 ``ops`` is the list format of the ``ops`` field of the reference cases (tests/data/README.md):
 primitive gates ``{"gate": "Dgate", "params": [r, phi], "modes": [m]}`` and the three block ops
@@ -14,7 +25,7 @@ import functools
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
@@ -125,11 +136,49 @@ def _check_values(where: str, name: str, values: Any, length: int) -> list[float
     return out
 
 
+def _is_traced(v: Any) -> bool:
+    return isinstance(v, jax.core.Tracer)
+
+
+def _check_jax_values(where: str, name: str, values: Any, length: int) -> list[Any]:
+    """:func:`_check_values` for :func:`simulate_jax`: a list (or 1-d array) of ``length`` real
+    scalars, any of which may be a traced JAX value (checked for shape and dtype only; the
+    concrete ones as in :func:`_check_values`). Returns the values themselves, so gradients
+    flow through them."""
+    shape = getattr(values, "shape", None)
+    if shape is not None:
+        if tuple(shape) != (length,):
+            raise ValueError(f"{where}: {name} needs {length} value(s), got an array of shape "
+                             f"{tuple(shape)}")
+        items = [values[i] for i in range(length)]
+    elif isinstance(values, Sequence) and not isinstance(values, str):
+        if len(values) != length:
+            raise ValueError(f"{where}: {name} needs {length} value(s), got {values!r}")
+        items = list(values)
+    else:
+        raise ValueError(f"{where}: {name} needs {length} value(s), got {values!r}")
+    out = []
+    for v in items:
+        if _is_traced(v):
+            if v.shape != () or jnp.iscomplexobj(v):
+                raise TypeError(f"{where}: {name} value {v!r} is not a real scalar "
+                                f"(shape {v.shape}, dtype {v.dtype})")
+            out.append(v)
+        else:
+            out.append(_check_values(where, name, [v], 1)[0])
+    return out
+
+
 def parse_ops(ops: Any, n_modes: int) -> list[tuple[str, tuple[int, ...], Any]]:
     """Validate a reference-format op list; returns ``(gate, modes, params)`` per op.
 
     ``params`` is a list of floats for primitives and a dict of float lists for blocks.
     """
+    return _parse(ops, n_modes, _check_values)
+
+
+def _parse(ops: Any, n_modes: int, check: Any) -> list[tuple[str, tuple[int, ...], Any]]:
+    """:func:`parse_ops` with the value check ``check(where, name, values, length) -> list``."""
     if not isinstance(ops, Sequence) or isinstance(ops, (str, bytes)):
         raise TypeError(f"ops must be a list of op dicts, got {type(ops).__name__}")
     parsed = []
@@ -143,8 +192,8 @@ def parse_ops(ops: Any, n_modes: int) -> list[tuple[str, tuple[int, ...], Any]]:
         if gate in PRIMITIVE_ARITY or gate == LOSS_GATE:
             n_par, n_md = PRIMITIVE_ARITY.get(gate, (1, 1))
             modes = _check_modes(i, gate, op.get("modes"), n_modes, n_md)
-            params = _check_values(where, "params", op.get("params"), n_par)
-            if gate == LOSS_GATE and not 0.0 <= params[0] <= 1.0:
+            params = check(where, "params", op.get("params"), n_par)
+            if gate == LOSS_GATE and not _is_traced(params[0]) and not 0.0 <= params[0] <= 1.0:
                 raise ValueError(f"{where}: transmissivity T={params[0]!r} outside [0, 1]")
         else:
             modes = _check_modes(i, gate, op.get("modes"), n_modes, None)
@@ -156,7 +205,7 @@ def parse_ops(ops: Any, n_modes: int) -> list[tuple[str, tuple[int, ...], Any]]:
                                  f"got {got!r}")
             m = len(modes)
             sizes = {"K": m * (m - 1) // 2, "M": m}
-            params = {k: _check_values(where, k, prm[k], sizes[spec[k]]) for k in spec}
+            params = {k: check(where, k, prm[k], sizes[spec[k]]) for k in spec}
         parsed.append((gate, modes, params))
     return parsed
 
@@ -193,6 +242,18 @@ def _run(state: jax.Array, ops: list[Op], cutoff: int, dtype, mixed: bool,
         if op is not None:
             state = apply_loss(state, op.params[0], op.modes[0])
     return state
+
+
+def _final_state(prims: list[Op], n_modes: int, cutoff: int, dtype,
+                 kernel: str | None) -> tuple[jax.Array, bool]:
+    """The batch-1 state after ``prims`` from the vacuum: a ket up to the first
+    ``LossChannel``, a density matrix from there on; and whether it is mixed."""
+    first = next((i for i, op in enumerate(prims) if op.gate == LOSS_GATE), len(prims))
+    state = _run(vacuum(n_modes, cutoff, 1, dtype), prims[:first], cutoff, dtype, False, kernel)
+    mixed = first < len(prims)
+    if mixed:
+        state = _run(density.ket_to_dm(state), prims[first:], cutoff, dtype, True, kernel)
+    return state, mixed
 
 
 @functools.partial(jax.jit, static_argnames=("mixed",))
@@ -274,6 +335,10 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
     ``dtype``: ``complex64`` (default) or ``complex128`` (requires ``jax_enable_x64``).
     ``kernel``: ``"auto"``, ``"native"`` or ``"xla"`` (:mod:`hybridcv.fock.kernel`; ``None`` =
     the process default).
+
+    Returns NumPy arrays and floats: **not differentiable** (``jax.grad`` through it raises
+    ``TracerArrayConversionError``). For gradients, ``jit`` or ``vmap`` use
+    :func:`simulate_jax`, the same circuit with JAX arrays out.
     """
     n_modes = check_positive_int("n_modes", n_modes)
     cutoff = check_cutoff(cutoff)
@@ -291,11 +356,7 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
         prims += ops_i
         owners += [i] * len(ops_i)
     _check_size(parsed, prims, n_modes, cutoff, dtype)
-    first = next((i for i, op in enumerate(prims) if op.gate == LOSS_GATE), len(prims))
-    state = _run(vacuum(n_modes, cutoff, 1, dtype), prims[:first], cutoff, dtype, False, kernel)
-    mixed = first < len(prims)
-    if mixed:
-        state = _run(density.ket_to_dm(state), prims[first:], cutoff, dtype, True, kernel)
+    state, mixed = _final_state(prims, n_modes, cutoff, dtype, kernel)
     out = {k: np.asarray(v) for k, v in _outputs(state, mixed).items()}
     if not (_finite(out) and _finite(state)):
         where = _first_overflow(prims, owners, parsed, n_modes, cutoff, dtype, kernel)
@@ -309,3 +370,67 @@ def simulate(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
         dm=np.asarray(density.to_interleaved(state)[0]) if mixed else None,
         purity=float(out["purity"]) if mixed else None,
     )
+
+
+class JaxSimulationResult(NamedTuple):
+    """Outputs of :func:`simulate_jax`: the fields of :class:`SimulationResult` as JAX arrays
+    (a pytree, so a jitted function may return it). Moments are per mode, shape ``(n_modes,)``,
+    *not* divided by ``norm``; ``norm`` and ``purity`` are scalars.
+
+    ``ket``: ``(D,) * n_modes`` for a pure state (``None`` once mixed); ``dm``: the density
+    matrix in the interleaved order ``dm[n0, n0', n1, n1', ...]`` (``None`` if pure);
+    ``purity``: ``Tr rho^2`` of a mixed state (``None`` if pure).
+    """
+
+    ket: jax.Array | None
+    norm: jax.Array
+    quad_x: jax.Array
+    quad_p: jax.Array
+    mean_photon: jax.Array
+    quad_x_var: jax.Array
+    quad_p_var: jax.Array
+    photon_var: jax.Array
+    dm: jax.Array | None = None
+    purity: jax.Array | None = None
+
+
+def simulate_jax(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64,
+                 kernel: str | None = None) -> JaxSimulationResult:
+    """The differentiable :func:`simulate`: ``ops`` from the vacuum on ``n_modes`` modes at a
+    per-mode Fock ``cutoff``, with JAX arrays out (:class:`JaxSimulationResult`).
+
+    The same circuit and conventions as :func:`simulate` (exact truncated gate matrices, no
+    renormalisation, hbar = 2: ``<x_k> = 2 Re <a_k>``, ``<p_k> = 2 Im <a_k>``), a ket up to
+    the first ``LossChannel`` and a density matrix from there on. Gate parameters may be
+    Python or NumPy numbers, JAX scalars or traced values, so ``jax.grad``, ``jax.jit`` and
+    ``jax.vmap`` go through it: e.g. for the coherent state ``D(r, phi)|0>``,
+    ``d<x>/dr = sqrt(2 hbar) cos(phi) = 2 cos(phi)`` (up to the truncation at ``cutoff``).
+    The op structure (gate names, modes, how many values) is checked as in :func:`simulate`,
+    and concrete values too; a traced value is checked for shape and dtype only (a traced
+    ``LossChannel`` transmissivity is not checked to lie in [0, 1]). The state's size is
+    checked before allocation (:class:`~hybridcv.fock.memory.SizeError`). There is **no
+    overflow check** (a traced value cannot be inspected): a too-large amplitude gives
+    non-finite moments; check ``norm`` or run :func:`simulate` on the concrete values.
+    ``dtype``, ``kernel``: as in :func:`simulate` (both kernels are differentiable).
+    """
+    n_modes = check_positive_int("n_modes", n_modes)
+    cutoff = check_cutoff(cutoff)
+    dtype = check_dtype(dtype)
+    rdt = real_dtype(dtype)
+    parsed = _parse(ops, n_modes, _check_jax_values)
+
+    def as_array(v: Any) -> jax.Array:
+        return jnp.asarray(v).astype(rdt)
+
+    arrays = [{k: [as_array(v) for v in vs] for k, vs in p.items()} if isinstance(p, dict)
+              else [as_array(v) for v in p] for _, _, p in parsed]
+    prims = expand(parsed, arrays)
+    _check_size(parsed, prims, n_modes, cutoff, dtype)
+    state, mixed = _final_state(prims, n_modes, cutoff, dtype, kernel)
+    out = _outputs(state, mixed)
+    return JaxSimulationResult(
+        ket=None if mixed else state[0], norm=out["norm"], quad_x=out["quad_x"],
+        quad_p=out["quad_p"], mean_photon=out["mean_photon"], quad_x_var=out["quad_x_var"],
+        quad_p_var=out["quad_p_var"], photon_var=out["photon_var"],
+        dm=density.to_interleaved(state)[0] if mixed else None,
+        purity=out["purity"] if mixed else None)
