@@ -7,8 +7,10 @@ features, 4 classes, 3 clusters per class, ``class_sep=3.0``, ``flip_y=0.02`` an
 stratified 700/300 ``train_test_split`` with ``random_state=17``.
 The 300-sample split is the validation set; there is no third split (§1, A16).
 
-Labels are kept as integers; :func:`one_hot` gives the one-hot form used for the cross-entropy loss
-(§4). The accuracy thresholds follow §7 (the fixed 0.72 SVM threshold, A15) and A12.
+Labels are kept as integer class indices, shape ``(N,)``; :func:`one_hot` gives the one-hot form
+``(N, 4)`` (Keras' ``to_categorical``, §1). The cross-entropy loss of training
+(:func:`hybridcv.train.cross_entropy`, §4) takes either form and gives the same per-sample losses.
+The accuracy thresholds follow §7 (the fixed 0.72 SVM threshold, A15) and A12.
 """
 
 from __future__ import annotations
@@ -132,6 +134,10 @@ def load_dataset() -> Dataset:
 
 def one_hot(y: np.ndarray, n_classes: int = N_CLASSES) -> np.ndarray:
     """One-hot encode integer labels (the ``to_categorical`` step of docs/method.md §1).
+
+    ``out[..., c] = 1.0 if y == c else 0.0``. Training needs no one-hot labels:
+    :func:`hybridcv.train.cross_entropy` takes the integer labels ``(B,)`` or these rows
+    ``(B, n_classes)`` alike.
 
     Args:
         y: Integer labels of any shape, each in ``[0, n_classes)``.

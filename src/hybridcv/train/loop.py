@@ -39,12 +39,12 @@ import optax
 
 from hybridcv.fock.validate import check_positive_int
 from hybridcv.models.forward import GRADIENTS, ForwardFn, make_forward
-from hybridcv.models.network import clip_params, init_params, l1_amplitudes
+from hybridcv.models.network import clip_params, init_params
 from hybridcv.models.spec import Spec
+from hybridcv.train.loss import cross_entropy, objective
 
 #: sanity bound of the learning rate (the paper's is 1e-3; 100 already diverges in one epoch)
 MAX_LEARNING_RATE = 100.0
-EPS_PROB = 1e-7  # Keras clips probabilities to [eps, 1 - eps] inside the cross-entropy
 
 
 @dataclass(frozen=True)
@@ -165,14 +165,9 @@ class TrainResult(NamedTuple):
     checkpoints: dict[int, Any]
 
 
-def cross_entropy(probs: jax.Array, labels: jax.Array) -> jax.Array:
-    """Per-sample categorical cross-entropy ``-log p[label]`` (probabilities clipped to
-    [1e-7, 1 - 1e-7] as Keras does)."""
-    p = jnp.clip(probs, EPS_PROB, 1.0 - EPS_PROB)
-    return -jnp.log(jnp.take_along_axis(p, labels[:, None], axis=1)[:, 0])
-
-
 def make_optimizer(config: TrainConfig) -> optax.GradientTransformation:
+    """The optimizer of docs/method.md §4: Adam with ``config.learning_rate``, Keras' defaults
+    ``b1 = 0.9``, ``b2 = 0.999`` and ``eps = config.adam_eps`` (1e-7)."""
     return optax.adam(config.learning_rate, b1=0.9, b2=0.999, eps=config.adam_eps)
 
 
@@ -221,8 +216,7 @@ class Trainer:
         """Weighted mean cross-entropy + l1 * (sum|r| + sum|a|); aux: per-sample ce, hit, trace."""
         used = params if self.param_noise is None else self.param_noise(key, params)
         out = self._forward(used, x, key)
-        ce = cross_entropy(out.probs, y)
-        obj = jnp.sum(w * ce) / jnp.sum(w) + self.config.l1 * l1_amplitudes(params)
+        obj, ce = objective(out.probs, y, params, self.config.l1, w)
         hit = (jnp.argmax(out.probs, axis=-1) == y).astype(ce.dtype)
         return obj, (ce, hit, out.trace)
 
