@@ -30,7 +30,8 @@ def _check_labels(probs: jax.Array, labels: jax.Array) -> bool:
     b, c = probs.shape
     if labels.shape == (b,) and jnp.issubdtype(labels.dtype, jnp.integer):
         if not isinstance(labels, jax.core.Tracer) and b:
-            lo, hi = int(np.min(labels)), int(np.max(labels))
+            values = np.asarray(labels)  # concrete: no JAX op (inside a trace it would trace)
+            lo, hi = int(values.min()), int(values.max())
             if lo < 0 or hi >= c:
                 raise ValueError(f"labels must lie in [0, {c}), got range [{lo}, {hi}]")
         return False
