@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from hybridcv.data import one_hot
-from hybridcv.train.loss import cross_entropy
+from hybridcv.train.loop import cross_entropy  # where the trainer takes it from
 
 PROBS = jnp.asarray([[0.1, 0.2, 0.3, 0.4], [0.7, 0.1, 0.1, 0.1], [0.0, 1.0, 0.0, 0.0]])
 Y = np.array([3, 0, 0], np.int32)
@@ -50,3 +50,10 @@ def test_soft_labels_and_jit() -> None:
 def test_bad_labels_are_named(labels, match) -> None:
     with pytest.raises(ValueError, match=match):
         cross_entropy(PROBS, labels)
+
+
+def test_public_name() -> None:
+    import hybridcv.train
+    from hybridcv.train.loss import cross_entropy as home
+
+    assert hybridcv.train.cross_entropy is home is cross_entropy
