@@ -131,9 +131,10 @@ def test_bad_input_is_named() -> None:
         jax.grad(lambda r: simulate_jax([{"gate": "Dgate", "params": [r], "modes": [0]}], 1,
                                         5).quad_x[0])(0.1)
     with pytest.raises(TypeError, match="not a real scalar"):
-        jax.grad(lambda r: simulate_jax(_coherent(r * jnp.ones(2), 0.0), 1, 5).quad_x[0],
-                 allow_int=True)(0.1)
+        jax.grad(lambda r: simulate_jax(_coherent(r * jnp.ones(2), 0.0), 1, 5).quad_x[0])(0.1)
     with pytest.raises(ValueError, match="not finite"):
         simulate_jax(_coherent(float("nan"), 0.0), 1, 5)
+    with pytest.raises(ValueError, match=r"op 0 \(Dgate\): value 1e\+39 overflows float32"):
+        simulate_jax(_coherent(1e39, 0.0), 1, 5)
     with pytest.raises(ValueError, match=r"transmissivity T=1.5 outside \[0, 1\]"):
         simulate_jax([{"gate": "LossChannel", "params": [1.5], "modes": [0]}], 1, 5)

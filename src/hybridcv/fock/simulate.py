@@ -8,8 +8,9 @@ Two functions, one circuit:
   ``jax.grad`` through it fails (its values leave JAX).
 * :func:`simulate_jax` — the **differentiable** entry point: the same circuit and the same
   outputs as **JAX arrays** (:class:`JaxSimulationResult`), usable under ``jax.jit``,
-  ``jax.grad`` and ``jax.vmap``; gate parameters may be traced values. No overflow check (a
-  traced value cannot be inspected): read ``norm``, or run :func:`simulate` once.
+  ``jax.grad`` and ``jax.vmap``; gate parameters may be traced values. Its result is not
+  checked for overflow (a traced value cannot be inspected): read ``norm``, or run
+  :func:`simulate` once.
 
 ``ops`` is the list format of the ``ops`` field of the reference cases (tests/data/README.md):
 primitive gates ``{"gate": "Dgate", "params": [r, phi], "modes": [m]}`` and the three block ops
@@ -408,9 +409,10 @@ def simulate_jax(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64
     The op structure (gate names, modes, how many values) is checked as in :func:`simulate`,
     and concrete values too; a traced value is checked for shape and dtype only (a traced
     ``LossChannel`` transmissivity is not checked to lie in [0, 1]). The state's size is
-    checked before allocation (:class:`~hybridcv.fock.memory.SizeError`). There is **no
-    overflow check** (a traced value cannot be inspected): a too-large amplitude gives
-    non-finite moments; check ``norm`` or run :func:`simulate` on the concrete values.
+    checked before allocation (:class:`~hybridcv.fock.memory.SizeError`), and a concrete value
+    the dtype cannot represent is a ``ValueError`` naming the op. The *result* is **not checked
+    for overflow** (a traced value cannot be inspected): a too-large amplitude gives non-finite
+    moments; check ``norm`` or run :func:`simulate` on the concrete values.
     ``dtype``, ``kernel``: as in :func:`simulate` (both kernels are differentiable).
     """
     n_modes = check_positive_int("n_modes", n_modes)
@@ -419,11 +421,16 @@ def simulate_jax(ops: Any, n_modes: int, cutoff: int, dtype: Any = jnp.complex64
     rdt = real_dtype(dtype)
     parsed = _parse(ops, n_modes, _check_jax_values)
 
-    def as_array(v: Any) -> jax.Array:
+    big = float(np.finfo(rdt).max)
+
+    def as_array(i: int, gate: str, v: Any) -> jax.Array:
+        if not _is_traced(v) and abs(float(v)) > big:
+            raise ValueError(f"op {i} ({gate}): value {v!r} overflows {np.dtype(rdt).name} "
+                             f"(largest {big:.3g}); use a smaller value or complex128")
         return jnp.asarray(v).astype(rdt)
 
-    arrays = [{k: [as_array(v) for v in vs] for k, vs in p.items()} if isinstance(p, dict)
-              else [as_array(v) for v in p] for _, _, p in parsed]
+    arrays = [{k: [as_array(i, g, v) for v in vs] for k, vs in p.items()} if isinstance(p, dict)
+              else [as_array(i, g, v) for v in p] for i, (g, _, p) in enumerate(parsed)]
     prims = expand(parsed, arrays)
     _check_size(parsed, prims, n_modes, cutoff, dtype)
     state, mixed = _final_state(prims, n_modes, cutoff, dtype, kernel)
