@@ -90,3 +90,24 @@ def x64():
 def no_x64():
     """Run one test with 64-bit JAX disabled, whatever the session default is."""
     yield from _x64_set_to(False)
+
+
+def fake_records(spec, config, seeds, device: str = "fake") -> list[dict]:
+    """Valid records of ``seeds`` for ``spec`` and ``config`` as ``train_records`` writes them,
+    with the right run ids and no training: validation accuracy 0.25 at epoch 0, then
+    ``0.5 + seed / 100`` at every epoch; the stand-in of the fake trainers of the sweep tests."""
+    from hybridcv.records import METRIC_KEYS, RECORD_VERSION, record_run_id
+
+    recs = []
+    for s in seeds:
+        acc = [0.25] + [0.5 + s / 100] * config.epochs
+        rec = {"record_version": RECORD_VERSION, "status": "ok", "diverged_epoch": None,
+               "options": {}, "spec": spec.to_dict(), "train_config": config.to_dict(),
+               "seed": int(s), "n_params": spec.n_params,
+               "metrics": {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS},
+               "max_val_acc": max(acc), "final_val_acc": acc[-1], "final_train_acc": 0.6,
+               "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": None, "wall_time_s": 0.0,
+               "ensemble_size": len(seeds), "device": device}
+        rec["run_id"] = record_run_id(rec)
+        recs.append(rec)
+    return recs

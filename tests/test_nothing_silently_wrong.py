@@ -22,11 +22,10 @@ import jax
 import numpy as np
 import pytest
 
+from conftest import fake_records
 from hybridcv.cli.main import main
 from hybridcv.records import (
-    METRIC_KEYS,
     READABLE_VERSIONS,
-    RECORD_VERSION,
     RUNS_DIR,
     RecordError,
     load_records,
@@ -59,19 +58,7 @@ def fake_train_records(spec, config, seeds, data=None, progress=None, delay: flo
         if progress is not None:
             progress(ep, None)
     time.sleep(delay)
-    recs = []
-    for s in seeds:
-        acc = [0.25] + [0.5 + s / 100] * config.epochs
-        rec = {"record_version": RECORD_VERSION, "status": "ok", "diverged_epoch": None,
-               "options": {}, "spec": spec.to_dict(), "train_config": config.to_dict(),
-               "seed": int(s), "n_params": spec.n_params,
-               "metrics": {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS},
-               "max_val_acc": max(acc), "final_val_acc": acc[-1], "final_train_acc": 0.6,
-               "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": None, "wall_time_s": 0.0,
-               "ensemble_size": len(seeds), "device": "fake"}
-        rec["run_id"] = record_run_id(rec)
-        recs.append(rec)
-    return recs
+    return fake_records(spec, config, seeds)
 
 
 @pytest.fixture

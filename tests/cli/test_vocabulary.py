@@ -17,8 +17,9 @@ from pathlib import Path
 
 import pytest
 
+from conftest import fake_records
 from hybridcv.cli.main import build_parser, main
-from hybridcv.records import METRIC_KEYS, RECORD_VERSION, record_run_id
+from hybridcv.records import record_run_id
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -44,19 +45,7 @@ def fake_training(monkeypatch):
                 progress(ep, EpochMetrics(np.full(n, 1.0 / ep), np.full(n, 0.5),
                                           np.full(n, 1.0), np.full(n, 0.5 + ep / 1000),
                                           np.ones(n)))
-        recs = []
-        for s in seeds:
-            acc = [0.25] + [0.5 + s / 100] * config.epochs
-            metrics = {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS}
-            rec = {"record_version": RECORD_VERSION, "status": "ok", "diverged_epoch": None,
-                   "options": {}, "spec": spec.to_dict(), "train_config": config.to_dict(),
-                   "seed": int(s), "n_params": spec.n_params, "metrics": metrics,
-                   "max_val_acc": max(acc), "final_val_acc": acc[-1], "final_train_acc": 0.6,
-                   "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": None, "wall_time_s": 0.0,
-                   "ensemble_size": len(seeds), "device": "cpu"}
-            rec["run_id"] = record_run_id(rec)
-            recs.append(rec)
-        return recs
+        return fake_records(spec, config, seeds, device="cpu")
 
     monkeypatch.setattr(run_mod, "train_records", fake)
 

@@ -19,9 +19,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from conftest import assert_golden
+from conftest import assert_golden, fake_records
 from hybridcv.cli.main import main
-from hybridcv.records import METRIC_KEYS, RECORD_VERSION, RUNS_DIR, load_records, record_run_id
+from hybridcv.records import RUNS_DIR, load_records, record_run_id
 from hybridcv.sweep.executors import read_manifest, run_study, write_manifest
 from hybridcv.sweep.results import collect_table, study_status
 from hybridcv.sweep.study_file import load_study
@@ -172,19 +172,7 @@ def fake_train_records(spec, config, seeds, data=None, progress=None, **_):
     for ep in range(1, config.epochs + 1):
         if progress is not None:
             progress(ep, None)
-    recs = []
-    for s in seeds:
-        acc = [0.25] + [0.5 + s / 100] * config.epochs
-        metrics = {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS}
-        rec = {"record_version": RECORD_VERSION, "status": "ok", "diverged_epoch": None,
-               "options": {}, "spec": spec.to_dict(), "train_config": config.to_dict(),
-               "seed": int(s), "n_params": spec.n_params, "metrics": metrics,
-               "max_val_acc": max(acc), "final_val_acc": acc[-1], "final_train_acc": 0.6,
-               "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": None, "wall_time_s": 0.0,
-               "ensemble_size": len(seeds), "device": "fake"}
-        rec["run_id"] = record_run_id(rec)
-        recs.append(rec)
-    return recs
+    return fake_records(spec, config, seeds)
 
 
 def test_failed_task_is_reported_and_retried(tmp_path, monkeypatch, capsys):
