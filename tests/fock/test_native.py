@@ -68,10 +68,21 @@ def _random_ket(rng, modes, cutoff, batch, dtype):
     return jnp.asarray(rng.normal(size=shape) + 1j * rng.normal(size=shape), dtype)
 
 
-def _xla(state, gate_list):
+def _xla_path(state, gate_list):
     for g in gate_list:
         state = apply_to_ket(state, g.kind, g.array, g.modes)
     return state
+
+
+def _rebuild(gate_list, arrays):
+    return [g._replace(array=a) for g, a in zip(gate_list, arrays, strict=True)]
+
+
+def _xla(state, gate_list):
+    """The XLA path compiled as one program (the kinds and modes static): op by op, each gate
+    would compile programs of its own, and the tests would spend their time compiling."""
+    run = jax.jit(lambda s, arrays: _xla_path(s, _rebuild(gate_list, arrays)))
+    return run(state, [g.array for g in gate_list])
 
 
 def test_parity_gate_is_the_matrix_of_its_equal_parity_entries():
@@ -101,14 +112,19 @@ def _wide(x):
 
 def _truth_grads(state, arrays, gl, weights):
     """Gradients of :func:`_loss` on the XLA path in double precision (the reference)."""
-    wide = [g._replace(array=_wide(g.array)) for g in gl]
-    return jax.grad(_loss, argnums=(1, 2))(_xla, _wide(state), [_wide(a) for a in arrays], wide,
-                                           _wide(weights))
+    return _grads(_xla_path, _wide(state), [_wide(a) for a in arrays], gl, _wide(weights))
 
 
 def _loss(fn, state, arrays, gate_list, weights):
-    out = fn(state, [g._replace(array=a) for g, a in zip(gate_list, arrays, strict=True)])
+    out = fn(state, _rebuild(gate_list, arrays))
     return jnp.sum(jnp.abs(out) ** 2 * weights) + jnp.real(jnp.sum(out * (0.3 - 0.7j)))
+
+
+def _grads(fn, state, arrays, gate_list, weights):
+    """d :func:`_loss` / d(state, arrays), compiled as one program (a fresh one per call, so an
+    environment variable read when the kernel is traced takes effect)."""
+    return jax.jit(jax.grad(lambda s, a, w: _loss(fn, s, a, gate_list, w), argnums=(0, 1)))(
+        state, arrays, weights)
 
 
 SIZES = [(1, 2, 3), (1, 12, 5), (2, 7, 17), (2, 12, 32), (3, 4, 9), (3, 12, 2), (4, 6, 20),
@@ -129,7 +145,7 @@ def test_random_circuits_forward_and_gradients_complex64(modes, cutoff, batch, x
     assert _rel(out, _xla(_wide(state), wide)) < TOL[dtype]
     weights = jnp.asarray(rng.random(state.shape), jnp.float32)
     arrays = [g.array for g in gl]
-    got = jax.grad(_loss, argnums=(1, 2))(apply_gates_native, state, arrays, gl, weights)
+    got = _grads(apply_gates_native, state, arrays, gl, weights)
     want = _truth_grads(state, arrays, gl, weights)
     for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want), strict=True):
         assert g.shape == w.shape
@@ -146,9 +162,8 @@ def test_random_circuits_complex128(modes, cutoff, batch, x64):
     assert _rel(apply_gates_native(state, gl), _xla(state, gl)) < TOL[dtype]
     weights = jnp.asarray(rng.random(state.shape))
     arrays = [g.array for g in gl]
-    grad = jax.grad(_loss, argnums=(1, 2))
-    got = grad(apply_gates_native, state, arrays, gl, weights)
-    want = grad(_xla, state, arrays, gl, weights)
+    got = _grads(apply_gates_native, state, arrays, gl, weights)
+    want = _grads(_xla_path, state, arrays, gl, weights)
     for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want), strict=True):
         assert _rel(g, w) < TOL[dtype]
 
@@ -172,18 +187,19 @@ def test_parameter_gradients_match_finite_differences(x64):
     rng = np.random.default_rng(3)
     theta = jnp.asarray(rng.uniform(0.1, 1.0, 6))
     x = jnp.asarray(rng.uniform(0.0, 0.5, 4))
-    g_native = jax.grad(_param_circuit, argnums=(0, 1))(theta, x)
-    g_xla = jax.grad(lambda t, v: _param_circuit(t, v, kernel="xla"), argnums=(0, 1))(theta, x)
+    g_native = jax.jit(jax.grad(_param_circuit, argnums=(0, 1)))(theta, x)
+    g_xla = jax.jit(jax.grad(lambda t, v: _param_circuit(t, v, kernel="xla"),
+                             argnums=(0, 1)))(theta, x)
     for a, b in zip(g_native, g_xla, strict=True):
         assert _rel(a, b) < 1e-12
-    h = 1e-6
+    h, circuit = 1e-6, jax.jit(_param_circuit)
     for i in range(6):
         e = jnp.zeros(6).at[i].set(h)
-        fd = (_param_circuit(theta + e, x) - _param_circuit(theta - e, x)) / (2 * h)
+        fd = (circuit(theta + e, x) - circuit(theta - e, x)) / (2 * h)
         assert abs(float(fd) - float(g_native[0][i])) < 1e-7
     for i in range(4):
         e = jnp.zeros(4).at[i].set(h)
-        fd = (_param_circuit(theta, x + e) - _param_circuit(theta, x - e)) / (2 * h)
+        fd = (circuit(theta, x + e) - circuit(theta, x - e)) / (2 * h)
         assert abs(float(fd) - float(g_native[1][i])) < 1e-7
 
 
@@ -193,10 +209,11 @@ def test_vmap_over_an_ensemble_equals_a_loop():
     x = jnp.asarray(rng.uniform(0.0, 0.5, 4), jnp.float32)
     val = jax.vmap(lambda t: _param_circuit(t, x))(thetas)
     grads = jax.jit(jax.vmap(jax.grad(lambda t: _param_circuit(t, x))))(thetas)
+    xla_val = jax.jit(lambda t: _param_circuit(t, x, kernel="xla"))
+    xla_grad = jax.jit(jax.grad(lambda t: _param_circuit(t, x, kernel="xla")))
     for i in range(3):
-        assert _rel(val[i], _param_circuit(thetas[i], x, kernel="xla")) < 1e-5
-        want = jax.grad(lambda t: _param_circuit(t, x, kernel="xla"))(thetas[i])
-        assert _rel(grads[i], want) < 1e-5
+        assert _rel(val[i], xla_val(thetas[i])) < 1e-5
+        assert _rel(grads[i], xla_grad(thetas[i])) < 1e-5
 
 
 def test_nested_vmap_and_vmapped_ket():
@@ -236,8 +253,7 @@ def test_checkpointed_backward_and_thread_counts_agree(monkeypatch, x64):
     state = _random_ket(rng, 3, 6, 40, jnp.complex64)
     weights = jnp.asarray(rng.random(state.shape), jnp.float32)
     arrays = [g.array for g in gl]
-    grad = jax.grad(_loss, argnums=(1, 2))
-    want = grad(apply_gates_native, state, arrays, gl, weights)
+    want = _grads(apply_gates_native, state, arrays, gl, weights)
     truth = _truth_grads(state, arrays, gl, weights)
     for g, w in zip(jax.tree_util.tree_leaves(want), jax.tree_util.tree_leaves(truth), strict=True):
         assert _rel(g, w) < 1e-5
@@ -246,7 +262,7 @@ def test_checkpointed_backward_and_thread_counts_agree(monkeypatch, x64):
         with monkeypatch.context() as m:
             for k, v in env.items():
                 m.setenv(k, v)
-            got = grad(apply_gates_native, state, arrays, gl, weights)
+            got = _grads(apply_gates_native, state, arrays, gl, weights)
         for g, w in zip(jax.tree_util.tree_leaves(got), jax.tree_util.tree_leaves(want),
                         strict=True):
             assert _rel(g, w) < 1e-6, env

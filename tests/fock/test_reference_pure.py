@@ -84,12 +84,16 @@ def test_block_expansion_matches_ops_expanded(pure_cases):
     assert checked >= 30
 
 
-@pytest.mark.parametrize("cutoff", [1, 2, 7])
+@pytest.mark.parametrize("cutoff", [1, 2, 7, 11])
 def test_beamsplitter_dense_equals_expm(x64, cutoff):
-    """Dense BS equals the exact operator: expm of the generator in a large space, then cut."""
+    """Dense BS equals the exact operator: expm of the generator in a larger space, then cut.
+
+    The generator conserves the total photon number N = n_j + n_k, so truncating each mode at
+    ``big`` keeps every block of N <= big - 1 whole; the kept entries (n_j, n_k < cutoff) have
+    N <= 2 cutoff - 2, so ``big = 2 cutoff`` makes the cut of the truncated expm exact."""
     from scipy.linalg import expm
 
-    theta, phi, big = 0.7, 0.4, 40
+    theta, phi, big = 0.7, 0.4, 2 * cutoff
     a = np.diag(np.sqrt(np.arange(1, big)), 1)
     aj, ak = np.kron(a, np.eye(big)), np.kron(np.eye(big), a)
     gen = theta * (np.exp(1j * phi) * aj @ ak.conj().T - np.exp(-1j * phi) * aj.conj().T @ ak)
