@@ -52,7 +52,7 @@ from hybridcv.analysis.stats import (
 )
 from hybridcv.analysis.study_figures import all_figures
 
-__all__ = ["PAPER", "write_report"]
+__all__ = ["PAPER", "study_tables", "tables_markdown", "write_report"]
 
 #: The paper's headline numbers (docs/method.md §9), shown beside the study's.
 PAPER = {
@@ -109,6 +109,56 @@ def _section_html(sec: Section) -> list[str]:
     return parts
 
 
+def study_tables(table: Any, metric: str = "max_val_acc") -> dict[str, Any]:
+    """Every statistics table of a report, computed from the run table (no figures, no files):
+    ``stats`` / ``stats_per_cutoff`` (:func:`~hybridcv.analysis.stats.size_stats`, pooled over
+    cutoffs and per cutoff; ``None`` without cutoffs), ``overall``, ``tests``, ``matched`` /
+    ``matched_per_cutoff``, ``matches`` (``[(caption, display table)]``: every classical size
+    against the 120-parameter hybrid, pooled and at cutoff 11) and ``cutoffs`` (the hybrids')."""
+    import pandas as pd
+
+    df = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
+    has_cutoffs = "cutoff" in df.columns and df.loc[df["kind"] == "hybrid", "cutoff"].nunique() > 0
+    n_cut = sorted(int(c) for c in df.loc[df["kind"] == "hybrid", "cutoff"].dropna().unique()) \
+        if "cutoff" in df.columns else []
+    matches = []  # the paper's third claim: which classical nets match the 120-param hybrid
+    for cut in (None, *([11] if 11 in n_cut and len(n_cut) > 1 else [])):
+        mt = match_table(df, 120, cut, metric)
+        if len(mt):
+            h = mt.iloc[0]
+            where = "pooled over its cutoffs" if cut is None else f"at cutoff {cut}"
+            matches.append((f"Every classical size against the 120-parameter hybrid, {where} "
+                            f"({int(h['hybrid_runs'])} runs, {pct(h['hybrid_share'])} well "
+                            f"trained, well-trained mean {num(h['hybrid_mean'])}); paper: "
+                            "matched only by the 235-parameter net", match_display(mt)))
+    return {"stats": size_stats(df, metric, by=POOLED),
+            "stats_per_cutoff": size_stats(df, metric, by=PER_CUTOFF) if has_cutoffs else None,
+            "overall": overall_stats(df, metric), "tests": kind_tests(df, metric),
+            "matched": compare_matched(df, metric),
+            "matched_per_cutoff": (compare_matched(df, metric, per_cutoff=True)
+                                   if has_cutoffs else None),
+            "matches": matches, "cutoffs": n_cut}
+
+
+def tables_markdown(tables: Mapping[str, Any], title: str = "hybridcv study") -> str:
+    """``tables.md``: the tables of :func:`study_tables` as Markdown, each under its caption."""
+    per_cutoff, n_cut = tables["stats_per_cutoff"], tables["cutoffs"]
+    matched, matched_c = tables["matched"], tables["matched_per_cutoff"]
+    md = [(c, d) for c, d in (
+        ("All sizes, per kind", overall_display(tables["overall"], PAPER["share_well_trained"])),
+        ("Hybrid against classical, every size pooled", tests_display(tables["tests"])),
+        ("Hybrid against its matched classical net (same M, L), pooled over the hybrid's "
+         "cutoffs", matched_display(matched) if len(matched) else None),
+        ("Hybrid against its matched classical net, per cutoff",
+         matched_display(matched_c) if matched_c is not None and len(n_cut) > 1 else None),
+        *tables["matches"],
+        ("Per parameter count, pooled over cutoffs", sizes_display(tables["stats"])),
+        ("Per parameter count, the hybrids per cutoff",
+         sizes_display(per_cutoff[per_cutoff["kind"] == "hybrid"])
+         if per_cutoff is not None and len(n_cut) > 1 else None)) if d is not None]
+    return f"# {title}\n\n" + "\n\n".join(md_table(d, c) for c, d in md) + "\n"
+
+
 def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv study",
                  metric: str = "max_val_acc", context: dict[str, Any] | None = None,
                  sections: Sequence[Section] = (), provenance: Mapping[str, Any] | None = None,
@@ -126,13 +176,10 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
     df = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    stats = size_stats(df, metric, by=POOLED)
-    has_cutoffs = "cutoff" in df.columns and df.loc[df["kind"] == "hybrid", "cutoff"].nunique() > 0
-    per_cutoff = size_stats(df, metric, by=PER_CUTOFF) if has_cutoffs else None
-    overall = overall_stats(df, metric)
-    tests = kind_tests(df, metric)
-    matched = compare_matched(df, metric)
-    matched_c = compare_matched(df, metric, per_cutoff=True) if has_cutoffs else None
+    st = study_tables(df, metric)
+    stats, per_cutoff, overall, tests = (st["stats"], st["stats_per_cutoff"], st["overall"],
+                                         st["tests"])
+    matched, matched_c, n_cut = st["matched"], st["matched_per_cutoff"], st["cutoffs"]
     tables = {"stats.csv": stats, "overall.csv": overall, "tests.csv": pd.DataFrame([tests]),
               "matched.csv": matched}
     if per_cutoff is not None:
@@ -148,8 +195,6 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
     for f in figures.values():
         files += f["paths"]
 
-    n_cut = sorted(int(c) for c in df.loc[df["kind"] == "hybrid", "cutoff"].dropna().unique()) \
-        if "cutoff" in df.columns else []
     judged = ("maximum validation accuracy over the epochs (A14)" if metric == "max_val_acc"
               else html.escape(metric))
     parts = [f"<h1>{html.escape(title)}</h1>",
@@ -183,33 +228,11 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
     elif n_cut:
         parts.append(f'<p class="note">Every hybrid run is at cutoff {n_cut[0]}: the per-cutoff '
                      "table (stats_per_cutoff.csv) equals the pooled one.</p>")
-    matches = []  # the paper's third claim: which classical nets match the 120-param hybrid
-    for cut in (None, *([11] if 11 in n_cut and len(n_cut) > 1 else [])):
-        mt = match_table(df, 120, cut, metric)
-        if len(mt):
-            h = mt.iloc[0]
-            where = "pooled over its cutoffs" if cut is None else f"at cutoff {cut}"
-            matches.append((f"Every classical size against the 120-parameter hybrid, {where} "
-                            f"({int(h['hybrid_runs'])} runs, {pct(h['hybrid_share'])} well "
-                            f"trained, well-trained mean {num(h['hybrid_mean'])}); paper: "
-                            "matched only by the 235-parameter net", match_display(mt)))
+    matches = st["matches"]
     if matches:
         parts.append("<h2>Which classical nets match the 120-parameter hybrid</h2>")
         parts += [html_table(d, c) for c, d in matches]
-    md = [(c, d) for c, d in (
-        ("All sizes, per kind", overall_display(overall, PAPER["share_well_trained"])),
-        ("Hybrid against classical, every size pooled", tests_display(tests)),
-        ("Hybrid against its matched classical net (same M, L), pooled over the hybrid's "
-         "cutoffs", matched_display(matched) if len(matched) else None),
-        ("Hybrid against its matched classical net, per cutoff",
-         matched_display(matched_c) if matched_c is not None and len(n_cut) > 1 else None),
-        *matches,
-        ("Per parameter count, pooled over cutoffs", sizes_display(stats)),
-        ("Per parameter count, the hybrids per cutoff",
-         sizes_display(per_cutoff[per_cutoff["kind"] == "hybrid"])
-         if per_cutoff is not None and len(n_cut) > 1 else None)) if d is not None]
-    (out / "tables.md").write_text(f"# {title}\n\n" + "\n\n".join(
-        md_table(d, c) for c, d in md) + "\n", encoding="utf-8")
+    (out / "tables.md").write_text(tables_markdown(st, title), encoding="utf-8")
     files.append(out / "tables.md")
     parts.append("<h2>Figures</h2>")
     for key, f in figures.items():
