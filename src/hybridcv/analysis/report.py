@@ -118,9 +118,9 @@ def study_tables(table: Any, metric: str = "max_val_acc") -> dict[str, Any]:
     import pandas as pd
 
     df = table if isinstance(table, pd.DataFrame) else pd.DataFrame(table)
-    has_cutoffs = "cutoff" in df.columns and df.loc[df["kind"] == "hybrid", "cutoff"].nunique() > 0
     n_cut = sorted(int(c) for c in df.loc[df["kind"] == "hybrid", "cutoff"].dropna().unique()) \
         if "cutoff" in df.columns else []
+    has_cutoffs = bool(n_cut)
     matches = []  # the paper's third claim: which classical nets match the 120-param hybrid
     for cut in (None, *([11] if 11 in n_cut and len(n_cut) > 1 else [])):
         mt = match_table(df, 120, cut, metric)
