@@ -92,3 +92,54 @@ def test_restore_then_resume_trains_nothing_already_in_the_bundle(study, tmp_pat
 
     assert study_status(fresh).pending == study_status(study).pending == 0
     assert main(["sweep", "restore", str(tmp_path / "all.jsonl.gz"), "-o", str(fresh)]) == 0
+
+
+PART = """name = "part"
+[train]
+epochs = 2
+[[group]]
+kind = "classical"
+modes = [1]
+layers = [1]
+seeds = 3
+"""
+
+
+def test_restore_into_another_study_takes_only_its_runs(study, tmp_path, capsys):
+    """``sweep restore --study``: a study sharing runs with the bundle's gets those runs (by run
+    id) under its own manifest, and only the rest is left to train."""
+    from hybridcv.sweep.executors import read_manifest
+    from hybridcv.sweep.results import study_status
+    from hybridcv.sweep.study_file import load_study
+
+    assert main(["sweep", "collect", str(study), "--format", "records", "-o",
+                 str(tmp_path / "all"), "-q"]) == 0
+    (tmp_path / "part.toml").write_text(PART)
+    part = load_study(tmp_path / "part.toml")
+    out = tmp_path / "part"
+    bundle = str(tmp_path / "all.jsonl.gz")
+    capsys.readouterr()
+    assert main(["sweep", "restore", bundle, "--study", str(tmp_path / "part.toml"),
+                 "-o", str(out)]) == 0
+    assert capsys.readouterr().out.strip() == (
+        f"2 records restored into {out} (0 were already there; 2 not of study 'part' left out)")
+    shared = {r.run_id for r in part.runs()} & {r["run_id"] for r in load_records(study)}
+    assert len(shared) == 2  # classical seeds 0 and 1; the hybrid and the lossy run are not part's
+    assert {p.stem for p in (out / "runs").glob("*.json")} == shared
+    assert read_manifest(out) == part.with_output(out)
+    assert study_status(out).pending == 1  # seed 2, the one run the bundle does not hold
+    # a folder of another study's definition is refused, naming it, and nothing is written
+    before = sorted((study / "runs").iterdir())
+    assert main(["sweep", "restore", bundle, "--study", str(tmp_path / "part.toml"),
+                 "-o", str(study)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "holds a different definition of study 'v1-fixture'" in err
+    assert sorted((study / "runs").iterdir()) == before
+    assert read_manifest(study).name == "v1-fixture"
+    # --force replaces the manifest and keeps the folder's records
+    assert main(["sweep", "restore", bundle, "--study", str(tmp_path / "part.toml"),
+                 "-o", str(study), "--force", "-q"]) == 0
+    assert read_manifest(study) == part.with_output(study)
+    assert sorted((study / "runs").iterdir()) == before
+    assert main(["sweep", "restore", bundle, "--force", "-o", str(tmp_path / "x")]) == 2
+    assert "--force needs --study" in capsys.readouterr().err

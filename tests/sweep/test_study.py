@@ -57,13 +57,22 @@ def test_compare_and_cutoff_studies():
 
 
 def test_question_316_study():
-    """The 316-parameter study: the 356-parameter hybrid at the paper's cutoff 5 and at 8."""
+    """The 316-parameter study: every M = 4 hybrid size at cutoffs 5 and 8 (L = 1-2 at 11
+    too) and the matched classical nets, all but M = 4 L = 3-5 at cutoff 8 being runs of the
+    paper study (the same run ids)."""
     s = load_study("question-316")
-    assert s.kinds == ("hybrid",)
-    assert s.grid("hybrid") == ((4, 3),)
-    assert s.cutoffs("hybrid", 4, 3) == (5, 8)
-    assert s.n_runs == 20
-    assert s.train == TrainConfig(epochs=200)
+    assert s.kinds == ("hybrid", "classical")
+    assert s.grid("hybrid") == s.grid("classical") == tuple((4, l) for l in range(1, 6))
+    for l in (1, 2):
+        assert s.cutoffs("hybrid", 4, l) == (5, 8, 11)
+    for l in (3, 4, 5):
+        assert s.cutoffs("hybrid", 4, l) == (5, 8)
+    assert s.n_runs_of("hybrid") == 120 and s.n_runs_of("classical") == 100
+    assert s.train == TrainConfig(epochs=200) == load_study("paper").train
+    paper = {r.run_id for r in load_study("paper").runs()}
+    new = [r for r in s.runs() if r.run_id not in paper]
+    assert len(new) == 30 and {(r.size.modes, r.size.layers, r.size.cutoff) for r in new} == {
+        (4, 3, 8), (4, 4, 8), (4, 5, 8)}
 
 
 def test_paper_study_grid():

@@ -168,10 +168,19 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                     "manifest, so that 'sweep run' resumes the study where the "
                                     "bundle stopped. Records already in the folder are kept.")
     rs.add_argument("bundle", metavar="BUNDLE", help="records bundle (*.jsonl.gz)")
+    rs.add_argument("--study", metavar="STUDY",
+                    help="restore only the bundle's runs that are runs of STUDY (a packaged "
+                         "study's name or a study file), under STUDY's manifest, into STUDY's "
+                         "output, so that 'sweep run STUDY' trains only the rest: e.g. the "
+                         "paper study's runs that question-316 shares")
+    rs.add_argument("--force", action="store_true",
+                    help="with --study: replace the manifest of a folder that holds another "
+                         "study's definition (its records stay)")
     rs.add_argument("--output", "-o", metavar="DIR",
-                    help="study folder (default: for a packaged study NAME its output, "
-                         "where 'sweep run NAME' resumes it; studies/NAME for another study; "
-                         "./STEM for a bundle STEM.jsonl.gz without a study)")
+                    help="study folder (default: STUDY's output with --study; for a packaged "
+                         "study NAME its output, where 'sweep run NAME' resumes it; "
+                         "studies/NAME for another study; ./STEM for a bundle STEM.jsonl.gz "
+                         "without a study)")
     add_result_args(rs, json_help="print the records written and present as JSON")
     rs.set_defaults(func=run)
     return p
@@ -305,10 +314,18 @@ def run_collect(args: argparse.Namespace) -> int:
 def run_restore(args: argparse.Namespace) -> int:
     from hybridcv.sweep.results import default_restore_dir, restore_records_bundle
 
-    out = Path(args.output) if args.output else default_restore_dir(args.bundle)
-    written, present = restore_records_bundle(args.bundle, out)
-    emit(args, f"{written} records restored into {out} ({present} were already there)",
-         {"output": str(out), "written": written, "present": present},
+    study = load_study_arg(args, args.study) if args.study else None
+    if args.output:
+        out = Path(args.output)
+    else:
+        out = Path(study.output) if study is not None else default_restore_dir(args.bundle)
+    if args.force and study is None:
+        raise ValueError("--force needs --study (a restore without it never replaces a "
+                         "manifest)")
+    written, present, other = restore_records_bundle(args.bundle, out, study, args.force)
+    left = f"; {other} not of study {study.name!r} left out" if study is not None else ""
+    emit(args, f"{written} records restored into {out} ({present} were already there{left})",
+         {"output": str(out), "written": written, "present": present, "other": other},
          what="the restore outcome")
     return 0
 

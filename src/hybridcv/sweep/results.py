@@ -28,6 +28,7 @@ from hybridcv.records import (
 )
 from hybridcv.sweep import claims
 from hybridcv.sweep.executors import MANIFEST, read_manifest
+from hybridcv.sweep.study import Study
 from hybridcv.sweep.worker import ERRORS_DIR, error_path
 
 __all__ = ["TABLE_COLUMNS", "SizeStatus", "StudyStatus", "collect_table", "study_status",
@@ -270,21 +271,36 @@ def write_records_bundle(study_dir: str | os.PathLike, prefix: str | os.PathLike
     return write_bundle(path, records, header), len(records)
 
 
-def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLike
-                           ) -> tuple[int, int]:
+def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLike,
+                           study: Study | None = None, force: bool = False
+                           ) -> tuple[int, int, int]:
     """Write the records of a bundle back into a study folder (``runs/<run_id>.json``, and its
     manifest when the folder has none), so that ``sweep run`` resumes where the bundle's study
     stopped; records already in the folder are left alone (a damaged one is moved aside to
-    ``damaged/`` and replaced). Returns ``(written, present)``."""
+    ``damaged/`` and replaced).
+
+    ``study`` (a :class:`~hybridcv.sweep.study.Study`): restore only the bundle's records that
+    are runs of *that* study, under its manifest, so that a study sharing runs with the
+    bundle's (records are keyed by run id) trains only the rest; a folder holding another
+    study's definition is refused (``ValueError``, as by ``sweep run``) unless ``force``
+    (the manifest is replaced; the folder's records stay). Returns ``(written,
+    present, other)``: records written, already there, and not of ``study`` (left out)."""
     from hybridcv.records import move_aside, read_bundle, record_state, write_record
     from hybridcv.sweep.executors import write_manifest
     from hybridcv.sweep.study_file import study_from_dict
 
     head, records = read_bundle(bundle)
     out = Path(study_dir)
-    manifest = head.get("manifest")
-    if manifest and not (out / MANIFEST).is_file():
-        write_manifest(study_from_dict(manifest["study"]), out)
+    if study is not None:
+        write_manifest(study.with_output(out), out, force=force)
+        wanted = {r.run_id for r in study.runs()}
+        other = sum(rec["run_id"] not in wanted for rec in records)
+        records = [rec for rec in records if rec["run_id"] in wanted]
+    else:
+        other = 0
+        manifest = head.get("manifest")
+        if manifest and not (out / MANIFEST).is_file():
+            write_manifest(study_from_dict(manifest["study"]), out)
     written = present = 0
     for rec in records:
         state = record_state(out, rec["run_id"])
@@ -295,7 +311,7 @@ def restore_records_bundle(bundle: str | os.PathLike, study_dir: str | os.PathLi
             move_aside(out, rec["run_id"])
         write_record(out, dict(rec))
         written += 1
-    return written, present
+    return written, present, other
 
 
 def default_restore_dir(bundle: str | os.PathLike) -> Path:
