@@ -1,11 +1,12 @@
-"""docs/results.md's study tables are the report's tables of the shipped study file.
+"""docs/results.md's study tables are the report's tables of the shipped study files.
 
-The study section of docs/results.md quotes tables of ``tables.md``, which ``hybridcv report
-data/studies/paper.jsonl.gz`` writes. This test recomputes those tables from the shipped file
-(:func:`hybridcv.analysis.report.study_tables`, the report's own code, without the figures) and
-checks that every table of the section is one of them: the same header, and every row found in
-that table (a quoted table may leave rows out, never change one). A re-collected study file
-therefore fails here until the page is regenerated from it.
+Each study section of docs/results.md quotes tables of ``tables.md``, which ``hybridcv report
+data/studies/NAME.jsonl.gz`` writes: the paper's study section those of ``paper.jsonl.gz``, the
+316-parameter section those of ``question-316.jsonl.gz``. This test recomputes those tables from
+the shipped file (:func:`hybridcv.analysis.report.study_tables`, the report's own code, without
+the figures) and checks that every table of the section is one of them: the same header, and
+every row found in that table (a quoted table may leave rows out, never change one). A
+re-collected study file therefore fails here until the page is regenerated from it.
 """
 
 from __future__ import annotations
@@ -18,9 +19,11 @@ from hybridcv.analysis.report import study_tables, tables_markdown
 from hybridcv.sweep.results import collect_table
 
 ROOT = Path(__file__).resolve().parents[2]
-STUDY_FILE = ROOT / "data" / "studies" / "paper.jsonl.gz"
+STUDIES = ROOT / "data" / "studies"
 PAGE = ROOT / "docs" / "results.md"
-SECTION = "## The paper's study"
+#: the page's section (the start of its heading) -> the shipped study file its tables are from
+SECTIONS = {"## The paper's study": "paper.jsonl.gz",
+            "## The 316-parameter question at cutoff 8": "question-316.jsonl.gz"}
 
 
 def md_tables(text: str) -> list[list[str]]:
@@ -37,9 +40,10 @@ def md_tables(text: str) -> list[list[str]]:
     return tables
 
 
-def study_section(page: str) -> str:
-    start = page.index(SECTION)
-    end = page.find("\n## ", start + len(SECTION))
+def study_section(page: str, heading: str) -> str:
+    """The section of ``page`` whose heading starts with ``heading``, up to the next ``## ``."""
+    start = page.index("\n" + heading) + 1
+    end = page.find("\n## ", start + len(heading))
     return page[start:end if end >= 0 else None]
 
 
@@ -48,22 +52,24 @@ def test_md_tables_reads_headers_and_rows() -> None:
     assert md_tables(text) == [["| a | b |", "| 1 | 2 |"], ["| c |", "| 3 |", "| 4 |"]]
 
 
-@pytest.fixture(scope="module")
-def report_tables() -> list[list[str]]:
-    if not STUDY_FILE.exists():
-        pytest.fail(f"{STUDY_FILE} is missing (the shipped study is part of the repository)")
-    return md_tables(tables_markdown(study_tables(collect_table(STUDY_FILE))))
+def report_tables(name: str) -> list[list[str]]:
+    path = STUDIES / name
+    if not path.exists():
+        pytest.fail(f"{path} is missing (the shipped studies are part of the repository)")
+    return md_tables(tables_markdown(study_tables(collect_table(path))))
 
 
-def test_every_study_table_of_the_page_is_a_report_table(report_tables) -> None:
-    quoted = md_tables(study_section(PAGE.read_text(encoding="utf-8")))
-    assert len(quoted) >= 5, "the study section quotes the report's tables"
+@pytest.mark.parametrize("heading,name", SECTIONS.items())
+def test_every_study_table_of_the_page_is_a_report_table(heading, name) -> None:
+    quoted = md_tables(study_section(PAGE.read_text(encoding="utf-8"), heading))
+    assert len(quoted) >= 2, "the study section quotes the report's tables"
+    tables = report_tables(name)
     for table in quoted:
         header, rows = table[0], table[1:]
-        same = [t for t in report_tables if t[0] == header]
-        assert same, (f"docs/results.md: no table of `hybridcv report {STUDY_FILE.name}` has the "
-                      f"header {header!r}")
+        same = [t for t in tables if t[0] == header]
+        assert same, (f"docs/results.md: no table of `hybridcv report data/studies/{name}` has "
+                      f"the header {header!r}")
         missing = [r for r in rows if not any(r in t[1:] for t in same)]
         assert not missing, ("docs/results.md quotes rows that `hybridcv report "
-                             f"data/studies/{STUDY_FILE.name}` does not give (regenerate the "
-                             f"page from the shipped file): {missing[:3]}")
+                             f"data/studies/{name}` does not give (regenerate the page from the "
+                             f"shipped file): {missing[:3]}")
