@@ -143,3 +143,26 @@ def test_restore_into_another_study_takes_only_its_runs(study, tmp_path, capsys)
     assert sorted((study / "runs").iterdir()) == before
     assert main(["sweep", "restore", bundle, "--force", "-o", str(tmp_path / "x")]) == 2
     assert "--force needs --study" in capsys.readouterr().err
+
+
+def test_collect_reads_a_bundle_and_status_names_it(study, tmp_path, monkeypatch, capsys):
+    """``sweep collect BUNDLE`` writes the bundle's table (the folder's rows), not a traceback
+    from reading the gzip as a study file; ``--format records`` and ``sweep status`` on a bundle
+    are refused, naming it."""
+    import pandas as pd
+
+    monkeypatch.chdir(tmp_path)
+    for fmt, out in (("records", "all"), ("csv", "folder")):
+        assert main(["sweep", "collect", str(study), "--format", fmt, "-o", out, "-q"]) == 0
+    assert main(["sweep", "collect", "all.jsonl.gz", "--format", "csv", "-o", "named",
+                 "-q"]) == 0
+    assert main(["sweep", "collect", "all.jsonl.gz", "--format", "csv", "-q"]) == 0  # ./all.csv
+    folder = pd.read_csv(tmp_path / "folder.csv")
+    assert len(folder) == 4
+    for name in ("named.csv", "all.csv"):
+        pd.testing.assert_frame_equal(pd.read_csv(tmp_path / name), folder)
+    capsys.readouterr()
+    assert main(["sweep", "collect", "all.jsonl.gz", "--format", "records"]) == 2
+    assert "'all.jsonl.gz' is a records bundle already" in capsys.readouterr().err
+    assert main(["sweep", "status", "all.jsonl.gz"]) == 2
+    assert "'all.jsonl.gz' is a records bundle (its runs" in capsys.readouterr().err

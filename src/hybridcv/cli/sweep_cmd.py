@@ -153,10 +153,11 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                    "one compact PREFIX.jsonl.gz with the study's manifest, which "
                                    "report, noise and export read like the folder.")
     c.add_argument("dir", metavar="DIR",
-                   help="study folder (or a study file or packaged study's name: its output)")
+                   help="study folder (or a study file or packaged study's name: its output; "
+                        "or a records bundle STEM.jsonl.gz: its table)")
     c.add_argument("--output", "-o", metavar="PREFIX",
                    help="write PREFIX.parquet / PREFIX.csv / PREFIX.jsonl.gz (default "
-                        "DIR/results)")
+                        "DIR/results; ./STEM for a bundle)")
     c.add_argument("--format", default="parquet,csv", metavar="LIST",
                    help="comma-separated: parquet, csv, records (default parquet,csv)")
     add_result_args(c, json_help="print the files written and the number of runs as JSON")
@@ -190,9 +191,10 @@ def _study_dir(args: argparse.Namespace, arg: str) -> Path:
     """The study folder a ``DIR`` argument names: a folder, a study file's ``output``, or a
     packaged study's (a packaged name wins over a same-named local folder unless the argument
     is a path, :func:`hybridcv.sweep.study_file.locate_study`; a note says so)."""
+    from hybridcv.records import is_bundle
     from hybridcv.sweep.study_file import load_study, locate_study
 
-    if not arg:
+    if not arg or is_bundle(arg):  # a records bundle is read as it is, never as a study file
         return Path(arg)
     try:
         src = locate_study(arg)
@@ -278,14 +280,20 @@ def run_run(args: argparse.Namespace) -> int:
 
 
 def run_status(args: argparse.Namespace) -> int:
+    from hybridcv.records import is_bundle
     from hybridcv.sweep.results import study_status
 
+    if is_bundle(args.dir):
+        raise ValueError(f"sweep status reads a study folder; {args.dir!r} is a records bundle "
+                         f"(its runs: 'hybridcv sweep collect {args.dir}'; as a study folder: "
+                         f"'hybridcv sweep restore {args.dir}')")
     st = study_status(_study_dir(args, args.dir))
     emit(args, st.format(), st.to_dict(), what="the status")
     return 0
 
 
 def run_collect(args: argparse.Namespace) -> int:
+    from hybridcv.records import BUNDLE_SUFFIX, is_bundle
     from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.results import collect_table, write_records_bundle, write_table
 
@@ -294,7 +302,11 @@ def run_collect(args: argparse.Namespace) -> int:
     if bad or not formats:
         raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv, records")
     base = _study_dir(args, args.dir)
-    prefix = Path(args.output) if args.output else base / "results"
+    if is_bundle(base) and "records" in formats:
+        raise ValueError(f"--format records: {str(base)!r} is a records bundle already (its "
+                         "tables: --format parquet,csv)")
+    default = Path(base.name.removesuffix(BUNDLE_SUFFIX)) if is_bundle(base) else base / "results"
+    prefix = Path(args.output) if args.output else default
     check_output_dir(prefix.parent)  # a file on the way is named, before any record is read
     paths: list[Path] = []
     tables = tuple(f for f in formats if f != "records")
