@@ -190,7 +190,8 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
 def _study_dir(args: argparse.Namespace, arg: str) -> Path:
     """The study folder a ``DIR`` argument names: a folder, a study file's ``output``, or a
     packaged study's (a packaged name wins over a same-named local folder unless the argument
-    is a path, :func:`hybridcv.sweep.study_file.locate_study`; a note says so)."""
+    is a path, :func:`hybridcv.sweep.study_file.locate_study`; a note says so). A records
+    bundle (``*.jsonl.gz``) is returned as it is, for the readers that take one."""
     from hybridcv.records import is_bundle
     from hybridcv.sweep.study_file import load_study, locate_study
 
@@ -302,10 +303,11 @@ def run_collect(args: argparse.Namespace) -> int:
     if bad or not formats:
         raise ValueError(f"--format {args.format!r}: allowed values are parquet, csv, records")
     base = _study_dir(args, args.dir)
-    if is_bundle(base) and "records" in formats:
+    bundle = is_bundle(base)
+    if bundle and "records" in formats:
         raise ValueError(f"--format records: {str(base)!r} is a records bundle already (its "
                          "tables: --format parquet,csv)")
-    default = Path(base.name.removesuffix(BUNDLE_SUFFIX)) if is_bundle(base) else base / "results"
+    default = Path(base.name.removesuffix(BUNDLE_SUFFIX)) if bundle else base / "results"
     prefix = Path(args.output) if args.output else default
     check_output_dir(prefix.parent)  # a file on the way is named, before any record is read
     paths: list[Path] = []
