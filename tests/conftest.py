@@ -96,7 +96,12 @@ def fake_records(spec, config, seeds, device: str = "fake") -> list[dict]:
     """Valid records of ``seeds`` for ``spec`` and ``config`` as ``train_records`` writes them,
     with the right run ids and no training: validation accuracy 0.25 at epoch 0, then
     ``0.5 + seed / 100`` at every epoch; the stand-in of the fake trainers of the sweep tests."""
-    from hybridcv.records import METRIC_KEYS, RECORD_VERSION, record_run_id
+    from hybridcv.records import (
+        METRIC_KEYS,
+        RECORD_VERSION,
+        default_protocol_record,
+        record_run_id,
+    )
 
     recs = []
     for s in seeds:
@@ -107,7 +112,9 @@ def fake_records(spec, config, seeds, device: str = "fake") -> list[dict]:
                "metrics": {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS},
                "max_val_acc": max(acc), "final_val_acc": acc[-1], "final_train_acc": 0.6,
                "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": None, "wall_time_s": 0.0,
-               "ensemble_size": len(seeds), "device": device}
+               "ensemble_size": len(seeds), "device": device,
+               "protocol": default_protocol_record(spec.to_dict(), config.to_dict()),
+               "kernel": None, "dtype": getattr(spec, "dtype", "float32"), "n_val": 300}
         rec["run_id"] = record_run_id(rec)
         recs.append(rec)
     return recs

@@ -77,13 +77,13 @@ def test_split_partitions_all_samples(ds: Dataset) -> None:
 def test_deterministic_and_cached(ds: Dataset) -> None:
     """A fresh rebuild equals the cached one; repeated calls return the same object."""
     assert load_dataset() is ds
-    data.load_dataset.cache_clear()
+    data._load_dataset.cache_clear()
     try:
         fresh = load_dataset()
         for name in ("x_train", "y_train", "x_val", "y_val", "x_all", "y_all"):
             np.testing.assert_array_equal(getattr(fresh, name), getattr(ds, name))
     finally:
-        data.load_dataset.cache_clear()
+        data._load_dataset.cache_clear()
 
 
 def test_cached_arrays_read_only(ds: Dataset) -> None:
@@ -108,7 +108,7 @@ def test_svm_baseline() -> None:
     """§7: LinearSVC(C=1) recomputes to ~0.743 train / 0.740 validation (the paper says 0.72)."""
     scores = svm_baseline()
     print(f"SVM baseline: {scores}")
-    assert set(scores) == {"train_accuracy", "val_accuracy"}
+    assert set(scores) == {"train_accuracy", "val_accuracy", "split"}
     assert abs(scores["val_accuracy"] - 0.74) <= 0.01
     assert abs(scores["train_accuracy"] - 0.743) <= 0.01
     scores["val_accuracy"] = -1.0  # the returned dict is a copy; the cache is unaffected

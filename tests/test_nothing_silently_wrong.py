@@ -348,7 +348,7 @@ def test_unknown_record_version_is_refused_with_the_readable_ones(tmp_path, caps
     assert main(["report", str(tmp_path)]) == 2
     line = one_line_error(capsys)
     assert "record_version 99 is not readable" in line and "it reads 1, 2, 3" in line
-    assert READABLE_VERSIONS == (1, 2, 3)
+    assert READABLE_VERSIONS == (1, 2, 3, 4)
 
 
 def test_a_newer_record_is_not_counted_done_nor_trained_over(fake_training, tmp_path, capsys):

@@ -7,6 +7,15 @@ features, 4 classes, 3 clusters per class, ``class_sep=3.0``, ``flip_y=0.02`` an
 stratified 700/300 ``train_test_split`` with ``random_state=17``.
 The 300-sample split is the validation set; there is no third split (§1, A16).
 
+**The stratification** (:data:`SPLITS`) is a protocol choice (docs/method.md §12):
+``"integer"`` stratifies on the integer labels (the text's reading, and this package's default);
+``"onehot"`` on the one-hot rows, as the authors' ``data.py`` @ ac6f717 does (``to_categorical``
+*before* ``train_test_split(..., stratify=y)``, lines 20-21 and 71-72). scikit-learn stratifies a
+2-D label array by the string of each row, so the one-hot split is the split stratified on
+``3 - y``: the same class counts, a different draw (90 of its 300 validation samples are in the
+integer split's). The linear SVM scores 0.740 on the integer split and 0.723 (the paper's "0.72")
+on the one-hot split (:func:`svm_baseline`).
+
 Labels are kept as integer class indices, shape ``(N,)``; :func:`one_hot` gives the one-hot form
 ``(N, 4)`` (Keras' ``to_categorical``, §1). The cross-entropy loss of training
 (:func:`hybridcv.train.cross_entropy`, §4) takes either form and gives the same per-sample losses.
@@ -30,10 +39,12 @@ __all__ = [
     "N_FEATURES",
     "N_SAMPLES",
     "RANDOM_STATE",
+    "SPLITS",
     "TRAIN_SIZE",
     "WELL_TRAINED_THRESHOLD",
     "Dataset",
     "load_dataset",
+    "check_split",
     "one_hot",
     "svm_baseline",
 ]
@@ -52,6 +63,13 @@ TRAIN_SIZE: float = 0.7
 
 RANDOM_STATE: int = 17
 """Random state of both ``make_classification`` and the split (docs/method.md §1, A16)."""
+
+SPLITS: tuple[str, ...] = ("integer", "onehot")
+"""How the 700/300 split is stratified: on the integer labels (default) or on the one-hot rows
+(the authors' code); see the module docstring."""
+
+DEFAULT_SPLIT: str = "integer"
+"""The split of the paper's text (and of every record that names none)."""
 
 WELL_TRAINED_THRESHOLD: float = 0.72
 """Max validation accuracy above which a network counts as well trained: the paper's linear-SVM
@@ -89,15 +107,28 @@ def _readonly(a: np.ndarray) -> np.ndarray:
     return a
 
 
-@functools.lru_cache(maxsize=1)
-def load_dataset() -> Dataset:
-    """Build the paper's synthetic dataset exactly as docs/method.md §1 describes.
+def check_split(split: str) -> str:
+    """``split`` if it is one of :data:`SPLITS`, else ``ValueError`` naming it."""
+    if split not in SPLITS:
+        raise ValueError(f"split {split!r} not in {list(SPLITS)} (how the 700/300 split is "
+                         "stratified: on the integer labels or on the one-hot rows)")
+    return split
+
+
+def load_dataset(split: str = DEFAULT_SPLIT) -> Dataset:
+    """Build the paper's synthetic dataset exactly as docs/method.md §1 describes, split as
+    ``split`` says (:data:`SPLITS`: ``"integer"`` or ``"onehot"``).
 
     The result is deterministic and cached; its arrays are read-only (copy them before mutating).
 
     Returns:
         A :class:`Dataset` with the 700/300 split and the 1000 scaled samples.
     """
+    return _load_dataset(check_split(split))
+
+
+@functools.lru_cache(maxsize=len(SPLITS))
+def _load_dataset(split: str) -> Dataset:
     x, y = make_classification(
         n_samples=N_SAMPLES,
         n_features=N_FEATURES,
@@ -112,8 +143,10 @@ def load_dataset() -> Dataset:
     )
     # Fitted on all 1000 samples before the split, as in the authors' code (§1).
     x = MinMaxScaler().fit(x).transform(x)
+    # "onehot": the authors' stratify=to_categorical(y) (sklearn joins each row into a string)
+    stratify = y if split == "integer" else np.eye(N_CLASSES, dtype=np.float32)[y]
     x_train, x_val, y_train, y_val = train_test_split(
-        x, y, train_size=TRAIN_SIZE, random_state=RANDOM_STATE, stratify=y
+        x, y, train_size=TRAIN_SIZE, random_state=RANDOM_STATE, stratify=stratify
     )
 
     def feats(a: np.ndarray) -> np.ndarray:
@@ -157,24 +190,26 @@ def one_hot(y: np.ndarray, n_classes: int = N_CLASSES) -> np.ndarray:
     return np.eye(n_classes, dtype=np.float32)[y]
 
 
-@functools.lru_cache(maxsize=1)
-def _svm_scores() -> tuple[float, float]:
-    """Cached ``(train_accuracy, val_accuracy)`` of the §7 linear SVM."""
-    ds = load_dataset()
+@functools.lru_cache(maxsize=len(SPLITS))
+def _svm_scores(split: str) -> tuple[float, float]:
+    """Cached ``(train_accuracy, val_accuracy)`` of the §7 linear SVM on ``split``."""
+    ds = load_dataset(split)
     svm = LinearSVC(C=1, random_state=RANDOM_STATE).fit(ds.x_train, ds.y_train)
     return float(svm.score(ds.x_train, ds.y_train)), float(svm.score(ds.x_val, ds.y_val))
 
 
-def svm_baseline() -> dict[str, float]:
+def svm_baseline(split: str = DEFAULT_SPLIT) -> dict[str, float]:
     """Fit the paper's linear-SVM baseline (docs/method.md §7, the authors' ``linear_fitting.py``).
 
-    ``LinearSVC(C=1, random_state=17)`` is fit on the 700 training samples of :func:`load_dataset`
-    (integer labels, the ``argmax`` of the one-hot ones). The paper reports 0.72; scikit-learn
-    1.9.1 recomputes train 0.743 / validation 0.740 (§7, A15). The fit is cached
-    (``functools.lru_cache``); each call returns a fresh dict, so callers may mutate it.
+    ``LinearSVC(C=1, random_state=17)`` is fit on the 700 training samples of
+    ``load_dataset(split)`` (integer labels, the ``argmax`` of the one-hot ones). The paper
+    reports 0.72; scikit-learn 1.9.1 gives train 0.743 / validation 0.740 on the integer split
+    and train 0.750 / validation 0.723 on the authors' one-hot split (§7, §12: A15 resolved).
+    The fit is cached (``functools.lru_cache``); each call returns a fresh dict, so callers may
+    mutate it.
 
     Returns:
-        ``{"train_accuracy": ..., "val_accuracy": ...}`` as Python floats.
+        ``{"train_accuracy": ..., "val_accuracy": ..., "split": split}``.
     """
-    train_accuracy, val_accuracy = _svm_scores()
-    return {"train_accuracy": train_accuracy, "val_accuracy": val_accuracy}
+    train_accuracy, val_accuracy = _svm_scores(check_split(split))
+    return {"train_accuracy": train_accuracy, "val_accuracy": val_accuracy, "split": split}

@@ -4,17 +4,25 @@ validating and writing records, and a record back to its network.
 A record is a plain JSON dict, one per trained network (one spec and one seed), written by
 :func:`hybridcv.train.run.train_records` and stored as ``<folder>/runs/<run_id>.json``::
 
-    record_version  3 (this module reads 1, 2 and 3)
+    record_version  4 (this module reads 1, 2, 3 and 4)
     run_id          16 hex digits: sha256 of the canonical (spec, train_config, seed, options)
     spec            the network spec (``spec.to_dict()``)
     train_config    the training settings (``TrainConfig.to_dict()``)
     seed            the run's seed
     options         the run options that differ from the paper's ideal network (loss,
                     detector_efficiency, shots, train_noise_bits); ``{}`` for a plain run
+    protocol        the protocol the run follows (:mod:`hybridcv.protocol`): ``{"name",
+                    "statistic", "untrained_epoch", "trained_epoch"}`` (its network and training
+                    settings are in ``spec`` and ``train_config``)
+    kernel          the kernel that ran the circuits, "native" or "xla" (null: a classical net)
+    dtype           the network's dtype (complex64 or complex128; float32 for a classical net)
+    n_val           the number of validation samples (accuracies are multiples of 1 / n_val)
     status          "ok", or "diverged": a loss or parameter became non-finite (NaN, inf)
     diverged_epoch  the first epoch with a non-finite value (0: the untrained network), or null
-    a_max, n_params, metrics (per epoch, index 0 = untrained), max_val_acc, argmax_val_epoch,
-    final_val_acc, final_train_acc, min_trace, initial_params, params, ensemble_size,
+    a_max, n_params, metrics (per epoch, index 0 = untrained), max_val_acc and argmax_val_epoch
+    (the best validation accuracy over epochs 1..N, as Keras' history holds them: the untrained
+    network is not a result), final_val_acc, final_train_acc, min_trace, initial_params,
+    params, ensemble_size,
     ensemble_wall_time_s, wall_time_s, device, versions; study and task_id when a study made it
     checkpoints     optional: ``{"195": params, ...}``, the parameters after each epoch the run
                     was asked to keep (``TrainConfig.checkpoint_epochs``) besides 0 and the last
@@ -24,7 +32,12 @@ before it diverged and ``null`` from there on; its summaries (``max_val_acc``, .
 ``min_trace``) are ``null``, and ``params`` are the last finite parameters (training stopped
 there). A diverged run has no trained network: :func:`record_network` refuses its ``params``.
 
-**Versions.** Version 3 (issue 13) always carries ``status``. Version 2 (issue 12) always
+**Versions.** Version 4 (issue 22) always carries ``protocol``, ``kernel``, ``dtype`` and
+``n_val``, and its ``max_val_acc`` leaves out epoch 0; records of versions 1-3 are upgraded on
+reading: their protocol is the packaged one their settings match (``"custom"`` otherwise), their
+kernel ``null`` (not recorded), ``n_val`` 300 (the paper's split), and their ``max_val_acc`` and
+``argmax_val_epoch`` are taken again over epochs 1..N. Version 3 (issue 13) always carries
+``status``. Version 2 (issue 12) always
 carries ``options`` and a parameter count that honours the spec's ``n_in``/``n_out``. Older
 records are upgraded on reading by :func:`upgrade`: version 1 gets ``options`` and its
 ``n_params`` recomputed; versions 1 and 2 get a ``status`` (``diverged`` where they hold a
@@ -45,6 +58,7 @@ import json
 import math
 import os
 import platform
+import re
 from collections.abc import Iterator, Mapping
 from importlib import metadata
 from pathlib import Path
@@ -54,10 +68,16 @@ import numpy as np
 
 from hybridcv.io import json_safe, read_json, write_json_atomic
 from hybridcv.models.spec import Spec, spec_from_dict
+from hybridcv.protocol import DEFAULT_PROTOCOL, load_protocol, match_protocol
 
-RECORD_VERSION = 3
-READABLE_VERSIONS = (1, 2, 3)
+RECORD_VERSION = 4
+READABLE_VERSIONS = (1, 2, 3, 4)
 RUNS_DIR = "runs"
+#: a run id: the first 16 hex digits of a sha256 (:func:`run_id`); the only run ids a reader
+#: accepts, so a run id from a file can never name a path outside its folder
+RUN_ID_RE = re.compile(r"^[0-9a-f]{16}$")
+#: validation samples of the paper's split (the ``n_val`` of records written before version 4)
+PAPER_N_VAL = 300
 #: keys every record has (any version); reading a file without them is an error naming it
 REQUIRED_KEYS = ("spec", "metrics")
 #: what a record's ``status`` may be
@@ -92,6 +112,40 @@ def record_run_id(record: Mapping[str, Any]) -> str:
     """The run id a record's contents imply."""
     return run_id(record["spec"], record["train_config"], record["seed"],
                   record.get("options"))
+
+
+def is_run_id(value: Any) -> bool:
+    """Whether ``value`` is a run id (:data:`RUN_ID_RE`: 16 lowercase hex digits)."""
+    return isinstance(value, str) and RUN_ID_RE.match(value) is not None
+
+
+def check_run_id(value: Any, where: str = "run id") -> str:
+    """``value`` if it is a run id, else ``ValueError`` naming it (never a path: a run id read
+    from a record, a bundle or a manifest becomes a file name only through here)."""
+    if not is_run_id(value):
+        raise ValueError(f"{where}: {str(value)[:80]!r} is not a run id (16 lowercase hex "
+                         "digits)")
+    return value
+
+
+# ---- summaries -------------------------------------------------------------------------------
+def best_val_epoch(val_acc: list[Any]) -> tuple[int, float]:
+    """``(epoch, accuracy)`` of the best validation accuracy over epochs 1..N (the first epoch
+    of a tie); epoch 0, the untrained network, only when it is all there is."""
+    values = np.asarray(val_acc, dtype=float)
+    first = 1 if len(values) > 1 else 0
+    i = first + int(np.argmax(values[first:]))
+    return i, float(values[i])
+
+
+def default_protocol_record(spec: Mapping[str, Any], train_config: Mapping[str, Any]
+                            ) -> dict[str, Any]:
+    """The ``protocol`` of a run that names none: the packaged protocol its spec and training
+    settings follow (:func:`hybridcv.protocol.match_protocol`), with that protocol's report
+    settings; ``"custom"`` with the default report settings otherwise."""
+    name = match_protocol(spec, train_config)
+    report = load_protocol(name or DEFAULT_PROTOCOL).settings()["report"]
+    return {"name": name or "custom", **report}
 
 
 # ---- parameter trees -------------------------------------------------------------------------
@@ -270,8 +324,16 @@ def _check_schema(record: Mapping[str, Any], where: str) -> None:
         if ep is not None and (isinstance(ep, bool) or not isinstance(ep, int) or ep < 0):
             raise bad(f"diverged_epoch must be an epoch >= 0 (or null), got {ep!r}")
     rid = record.get("run_id")
-    if rid is not None and not isinstance(rid, str):
-        raise bad(f"'run_id' must be a string, got {rid!r}")
+    if rid is not None and not is_run_id(rid):
+        raise bad(f"'run_id' must be a run id (16 lowercase hex digits), got "
+                  f"{str(rid)[:80]!r}")
+    if not isinstance(record.get("protocol"), Mapping) or not isinstance(
+            record["protocol"].get("name"), str):
+        raise bad(f"'protocol' must be a table with a 'name', got "
+                  f"{record.get('protocol')!r}"[:200])
+    n_val = record.get("n_val")
+    if isinstance(n_val, bool) or not isinstance(n_val, int) or not n_val >= 1:
+        raise bad(f"'n_val' must be an integer >= 1, got {n_val!r}")
 
 
 def upgrade(record: Mapping[str, Any], where: str = "record") -> dict[str, Any]:
@@ -316,13 +378,38 @@ def upgrade(record: Mapping[str, Any], where: str = "record") -> dict[str, Any]:
             else:
                 out["metrics"] = dict(metrics)
                 mark_diverged(out, epoch)
+    if version < 4:
+        _upgrade_to_4(out, where)
     _check_schema(out, where)
     return out
 
 
+def _upgrade_to_4(out: dict[str, Any], where: str) -> None:
+    """Version 1-3 -> 4 (in place): protocol, kernel, dtype, n_val, and the best validation
+    accuracy over epochs 1..N."""
+    spec = out.get("spec")
+    if not isinstance(spec, Mapping):
+        raise RecordError(where, f"damaged record: 'spec' must be a table, got {spec!r}"[:200])
+    train = out.get("train_config", {})
+    if "protocol" not in out:
+        out["protocol"] = default_protocol_record(spec, train if isinstance(train, Mapping)
+                                                  else {})
+    out.setdefault("kernel", None)
+    out.setdefault("dtype", spec.get("dtype", "complex64") if spec.get("kind") == "hybrid"
+                   else "float32")
+    out.setdefault("n_val", PAPER_N_VAL)
+    val = out.get("metrics", {}).get("val_acc") if isinstance(out.get("metrics"), Mapping) \
+        else None
+    if (out.get("status") == "ok" and isinstance(val, list) and len(val) > 1
+            and all(_finite(v) for v in val)):
+        out["argmax_val_epoch"], out["max_val_acc"] = best_val_epoch(val)
+
+
 # ---- files -----------------------------------------------------------------------------------
 def record_path(folder: str | os.PathLike, rid: str) -> Path:
-    return Path(folder) / RUNS_DIR / f"{rid}.json"
+    """``<folder>/runs/<rid>.json``; ``ValueError`` for anything but a run id
+    (:func:`check_run_id`), so no run id can name a file outside ``<folder>/runs/``."""
+    return Path(folder) / RUNS_DIR / f"{check_run_id(rid)}.json"
 
 
 def has_record(folder: str | os.PathLike, rid: str) -> bool:
@@ -365,10 +452,16 @@ def move_aside(folder: str | os.PathLike, rid: str) -> Path | None:
 
 
 def write_record(folder: str | os.PathLike, record: dict[str, Any]) -> Path:
-    """Store one finished run's record under its run id, atomically; returns the file path."""
-    rid = record.get("run_id") or record_run_id(record)
-    record["run_id"] = rid
+    """Store one finished run's record under its run id, atomically; returns the file path.
+    ``ValueError`` for a record whose ``run_id`` is not a run id or not the one its contents
+    hash to (a record from a bundle or another machine never names its own path)."""
+    implied = record_run_id(record)
+    rid = record.get("run_id") or implied
     path = record_path(folder, rid)
+    if rid != implied:
+        raise RecordError(str(path), f"damaged record: its contents are run {implied}, not "
+                                     f"{rid}")
+    record["run_id"] = rid
     upgrade(record, where=str(path))  # never write a record a reader would refuse
     return write_json_atomic(path, record)
 

@@ -90,7 +90,7 @@ def test_compare_help_names_every_training_flag(capsys):
     text = " ".join(capsys.readouterr().out.split())
     for flag, words in (("--seeds", "number of seeds"), ("--epochs", "epochs (default"),
                         ("--lr", "learning rate"), ("--batch-size", "minibatch size"),
-                        ("--l1", "L1 coefficient"), ("--output", "default ./hybridcv-compare"),
+                        ("--l1", "L1 weight"), ("--output", "default ./hybridcv-compare"),
                         ("--quiet", "nothing but warnings and errors")):
         assert flag in text and words in text, flag
     assert "--out " not in text  # the old spelling works but is not advertised

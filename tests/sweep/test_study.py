@@ -32,7 +32,7 @@ seeds = 3
 
 
 # ---- the shipped studies -----------------------------------------------------------------------
-PACKAGED = ("compare", "cutoff-study", "paper", "paper-subset", "question-316",
+PACKAGED = ("compare", "cutoff-study", "paper", "paper-code", "paper-subset", "question-316",
             "sensitivity-amax", "sensitivity-constant-init", "sensitivity-l1",
             "sensitivity-linear-input", "smoke")
 
@@ -171,7 +171,8 @@ input_activation = "linear"
 
 # ---- validation errors -------------------------------------------------------------------------
 BAD = [
-    ("foo = 1\n" + MINIMAL, r"unknown key\(s\) 'foo'; allowed: name, description, output"),
+    ("foo = 1\n" + MINIMAL,
+     r"unknown key\(s\) 'foo'; allowed: name, description, protocol, output"),
     (MINIMAL.replace("seeds = 3", "seeds = 3\nseed = 1"),
      r"group\[0\]: unknown key\(s\) 'seed'; allowed: kind, modes, layers, cutoffs, seeds"),
     (MINIMAL.replace('"classical"', '"quantum"'),
@@ -216,8 +217,8 @@ def test_validation_errors_name_the_key(tmp_path, text, message):
 
 
 def test_missing_file_lists_packaged_studies():
-    listed = (r"not found \(packaged studies: compare, cutoff-study, paper, paper-subset, "
-              r"question-316, sensitivity-amax, .*, smoke\)")
+    listed = (r"not found \(packaged studies: compare, cutoff-study, paper, paper-code, "
+              r"paper-subset, question-316, sensitivity-amax, .*, smoke\)")
     with pytest.raises(FileNotFoundError, match=listed):
         load_study("no-such-study")
 

@@ -17,7 +17,7 @@ def test_lossy_two_layer_shots_and_weight_noise_match_golden():
     spec = HybridSpec(1, 2, cutoff=3, a_max=0.2)
     options = RunOptions(loss=0.8, shots=10, train_noise_bits=7)
     (rec,) = train_task(spec, TrainConfig(epochs=1), [0], options)
-    assert rec["record_version"] == RECORD_VERSION == 3
+    assert rec["record_version"] == RECORD_VERSION == 4
     assert rec["status"] == "ok" and rec["diverged_epoch"] is None
     assert rec["options"] == {"loss": 0.8, "shots": 10, "train_noise_bits": 7.0}
     assert assert_golden([rec], expect=1) == 1

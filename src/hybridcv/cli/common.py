@@ -100,26 +100,61 @@ def add_network_args(p: argparse.ArgumentParser, kind: bool = True) -> None:
                    help="encoding amplitude bound; default: the cached trace-threshold search")
     p.add_argument("--encoding-order", default="SDK", choices=["SDK", "DSK"],
                    help="encoding gate order per mode (default SDK: Methods and code)")
-    p.add_argument("--amplitude-init", default="uniform", choices=["uniform", "constant"],
-                   help="CV amplitude init: uniform on [0, a_max] (paper) or constant a_max")
-    p.add_argument("--classical-input", default="relu", choices=["relu", "linear"],
-                   help="activation after the classical input layer (paper: relu)")
+    p.add_argument("--amplitude-init", default=None, choices=["uniform", "constant"],
+                   help="CV amplitude init: uniform on [0, a_max] or constant a_max (default: "
+                        "the protocol's; paper-text uniform, paper-code constant)")
+    p.add_argument("--classical-input", default=None, choices=["relu", "linear"],
+                   help="activation after the classical input layer (default: the protocol's; "
+                        "paper-text relu, paper-code linear)")
     p.add_argument("--dtype", default="complex64", choices=["complex64", "complex128"],
                    help="complex dtype of the hybrid's Fock states (default complex64; "
                         "complex128 trains with 64-bit JAX)")
 
 
+def add_protocol_arg(p: argparse.ArgumentParser, default: str | None = None) -> None:
+    """``--protocol NAME``: the packaged protocol (or a protocol TOML file) whose settings are
+    the defaults of the network and training flags (:mod:`hybridcv.protocol`)."""
+    p.add_argument("--protocol", default=default, metavar="NAME",
+                   help="paper-text (the paper's text; the default) or paper-code (the authors' "
+                        "code behind the figures: lr 5e-3, L2 0.1, block scaling, constant "
+                        "init, linear classical input, one-hot split; docs/method.md §12), or a "
+                        "protocol TOML file; explicit flags win over it")
+
+
+def protocol_of(args: argparse.Namespace):
+    """The :class:`~hybridcv.protocol.Protocol` of ``--protocol`` (the default one without)."""
+    from hybridcv.protocol import load_protocol
+
+    name = getattr(args, "protocol", None)
+    try:
+        return load_protocol(name)
+    except ValueError as exc:
+        raise ValueError(f"--protocol: {exc}") from None
+
+
 def add_train_args(p: argparse.ArgumentParser, epochs: int = 200, seeds: int = 10) -> None:
-    """``--seeds --first-seed --epochs --lr --batch-size --l1 --gradient``."""
+    """``--protocol --seeds --first-seed --epochs --lr --batch-size --l1 --l2 --split
+    --gradient --checkpoint-epochs``."""
+    add_protocol_arg(p)
     p.add_argument("--seeds", type=int, default=seeds, help=f"number of seeds (default {seeds})")
     p.add_argument("--first-seed", type=int, default=0,
                    help="seeds are FIRST..FIRST+N-1 (default 0)")
     p.add_argument("--epochs", type=int, default=epochs, help=f"epochs (default {epochs})")
-    p.add_argument("--lr", type=float, default=1e-3, help="Adam learning rate (default 1e-3)")
+    p.add_argument("--lr", type=float, default=None,
+                   help="Adam learning rate (default: the protocol's; paper-text 1e-3, "
+                        "paper-code 5e-3)")
     p.add_argument("--batch-size", type=int, default=32,
                    help="minibatch size (default 32)")
-    p.add_argument("--l1", type=float, default=0.01,
-                   help="L1 coefficient on CV-layer r and a (default 0.01)")
+    p.add_argument("--l1", type=float, default=None,
+                   help="L1 weight on CV-layer r and a (default: the protocol's; paper-text "
+                        "0.01, paper-code 0)")
+    p.add_argument("--l2", type=float, default=None,
+                   help="L2 weight on CV-layer r and a (default: the protocol's; paper-text 0, "
+                        "paper-code 0.1)")
+    p.add_argument("--split", default=None, choices=["integer", "onehot"],
+                   help="stratification of the 700/300 split: on the integer labels or the "
+                        "one-hot rows (default: the protocol's; paper-text integer, paper-code "
+                        "onehot)")
     p.add_argument("--gradient", default="autodiff", choices=["autodiff", "parameter_shift"],
                    help="quantum-layer gradient: autodiff (default) or parameter_shift (the "
                         "hardware-compatible shift rules; much slower in simulation; hybrid "
@@ -173,16 +208,22 @@ def check_epoch_kept(epoch: int | None, config: Any) -> None:
 
 
 def spec_from_args(args: argparse.Namespace, kind: str | None = None):
+    """The network of the flags, under ``--protocol`` (a flag given wins over it)."""
     from hybridcv.models.spec import check_sane, make_spec
 
     kind = kind or args.kind
+    protocol = protocol_of(args)
     if kind == "hybrid":
+        base = protocol.spec_options("hybrid")
+        init = args.amplitude_init or base["amplitude_init"]
         spec = make_spec("hybrid", modes=args.modes, layers=args.layers, cutoff=args.cutoff,
                          a_max=args.a_max, encoding_order=args.encoding_order,
-                         amplitude_init=args.amplitude_init, dtype=args.dtype)
+                         amplitude_init=init, dtype=args.dtype,
+                         legacy_block_scaling=base["legacy_block_scaling"])
     elif kind == "classical":
         spec = make_spec("classical", modes=args.modes, layers=args.layers,
-                         input_activation=args.classical_input)
+                         input_activation=args.classical_input
+                         or protocol.spec_options("classical")["input_activation"])
     else:
         raise ValueError(f"unknown kind {kind!r}; allowed: hybrid, classical")
     check_sane(spec)  # a network that cannot be meant is refused before anything starts
@@ -190,9 +231,15 @@ def spec_from_args(args: argparse.Namespace, kind: str | None = None):
 
 
 def train_settings(args: argparse.Namespace) -> dict[str, Any]:
-    """The ``TrainConfig`` settings of :func:`add_train_args` (a study's ``[train]`` table)."""
+    """The ``TrainConfig`` settings that :func:`add_train_args`' flags give (a study's
+    ``[train]`` table): the flags set, ``None`` for those left to the protocol."""
+    def number(v: Any) -> float | None:
+        return None if v is None else float(v)
+
     settings = {"epochs": args.epochs, "batch_size": args.batch_size,
-                "learning_rate": float(args.lr), "l1": float(args.l1),
+                "learning_rate": number(getattr(args, "lr", None)),
+                "l1": number(getattr(args, "l1", None)), "l2": number(getattr(args, "l2", None)),
+                "split": getattr(args, "split", None),
                 "gradient": getattr(args, "gradient", "autodiff")}
     if getattr(args, "checkpoint_epochs", ""):
         from hybridcv.fock.validate import check_positive_int
@@ -204,9 +251,17 @@ def train_settings(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def config_from_args(args: argparse.Namespace):
+    """The :class:`~hybridcv.train.loop.TrainConfig` of the flags under ``--protocol`` (a flag
+    given wins over it), keeping the checkpoints of the protocol's Fig. 2 epochs too."""
+    from hybridcv.fock.validate import check_positive_int
     from hybridcv.train.loop import TrainConfig
 
-    config = TrainConfig(**train_settings(args))
+    protocol = protocol_of(args)
+    given = {k: v for k, v in train_settings(args).items() if v is not None}
+    check_positive_int("epochs", given["epochs"])
+    given["checkpoint_epochs"] = tuple(sorted(
+        {*given.get("checkpoint_epochs", ()), *protocol.checkpoint_epochs(given["epochs"])}))
+    config = TrainConfig(**{**protocol.train_settings(), **given})
     config.check_sane()
     return config
 

@@ -28,6 +28,7 @@ from hybridcv.cli.common import (
     emit,
     options_from_args,
     progress_of,
+    protocol_of,
     run_study_args,
     seeds_from_args,
     study_records,
@@ -47,7 +48,7 @@ examples:
   hybridcv compare --seeds 3 --epochs 50 -o /tmp/quick
   hybridcv compare --loss 0.8 --shots 100 --train-noise-bits 6 -o /tmp/lossy
   hybridcv compare --workers 2                # the two networks on a Dask LocalCluster
-  hybridcv compare --checkpoint-epochs 195 --epoch 195   # Fig. 2c/d at the paper's epoch 195
+  hybridcv compare --protocol paper-code   # A vs B as the authors' code trained them
 
 --loss, --detector-efficiency and --shots act on network A only (B has no photons);
 --train-noise-bits trains both networks noise-aware; --gradient parameter_shift trains A's
@@ -63,6 +64,10 @@ def register(subparsers: argparse._SubParsersAction) -> None:
     p.add_argument("--cutoff", type=int, default=11, help="network A's cutoff (default 11)")
     p.add_argument("--a-max", type=float, default=None,
                    help="network A's a_max (default: trace-threshold search)")
+    p.add_argument("--amplitude-init", default=None, choices=["uniform", "constant"],
+                   help="network A's CV amplitude init (default: the protocol's)")
+    p.add_argument("--classical-input", default=None, choices=["relu", "linear"],
+                   help="network B's input-layer activation (default: the protocol's)")
     add_beyond_args(p)
     add_output_arg(p, "output (study) folder (default ./hybridcv-compare)",
                    default="hybridcv-compare")
@@ -82,12 +87,18 @@ def run(args: argparse.Namespace) -> int:
     from hybridcv.sweep.study_file import configure
 
     seeds = seeds_from_args(args)
-    check_epoch_kept(args.epoch, config_from_args(args))
+    protocol = protocol_of(args)
+    config = config_from_args(args)
+    check_epoch_kept(args.epoch, config)
     options = options_from_args(args)
     out = check_output_dir(args.output)  # created by the run, after every check of its plan
     study = configure("compare", packaged_only=True, output=out, seeds=seeds,
-                      train=train_settings(args),
-                      hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max},
+                      protocol=args.protocol,
+                      train={**train_settings(args),
+                             "checkpoint_epochs": list(config.checkpoint_epochs)},
+                      hybrid={"cutoffs": [args.cutoff], "a_max": args.a_max,
+                              "amplitude_init": args.amplitude_init},
+                      classical={"input_activation": args.classical_input},
                       beyond=options.to_record())
     result = run_study_args(study, args, progress=progress_of(args), force="same-name")
     if not result.ok:
@@ -107,10 +118,11 @@ def run(args: argparse.Namespace) -> int:
     rec_b = [r for r in records if r["spec"]["kind"] == "classical"]
     rows = {f"A: hybrid M=2 L=1 D={args.cutoff}": network_summary(rec_a),
             "B: classical 8-10-2-4": network_summary(rec_b)}
-    svm = svm_baseline()
+    svm = svm_baseline(config.split)
     table = format_table(rows, svm)
     a_max, min_trace = rec_a[0]["a_max"], min(r["min_trace"] for r in rec_a)
-    summary = json_safe({"networks": rows, "svm": svm, "epochs": args.epochs, "seeds": seeds})
+    summary = json_safe({"networks": rows, "svm": svm, "epochs": args.epochs, "seeds": seeds,
+                         "protocol": protocol.name})
     (out / "compare.md").write_text(table + "\n")
     write_json_atomic(out / "compare.json", summary)
     figures = []
@@ -120,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         paths = write_run_figures([("A hybrid", rec_a), ("B classical", rec_b)], out,
                                   args.epoch)
         figures = [str(p) for p in paths if p.suffix == ".png"]
-    lines = [table, f"network A: a_max = {a_max:.4f}, minimum trace seen {min_trace:.4f}"]
+    lines = [table, f"protocol: {protocol.name}",
+             f"network A: a_max = {a_max:.4f}, minimum trace seen {min_trace:.4g}"]
     if figures:
         lines.append(f"figures: {', '.join(figures)}")
     lines.append(f"records: {out / 'runs'}")

@@ -15,6 +15,7 @@ from hybridcv.cli.common import (
     EXIT_DIVERGED,
     add_beyond_args,
     add_executor_args,
+    add_protocol_arg,
     add_result_args,
     beyond_settings,
     emit,
@@ -22,6 +23,7 @@ from hybridcv.cli.common import (
     is_quiet,
     note,
     options_from_args,
+    protocol_of,
     run_study_args,
     slurm_of,
 )
@@ -36,14 +38,18 @@ finished runs, so an interrupted study (Ctrl-C, a lost job, even kill -9) resume
 stopped, with no run lost or duplicated."""
 
 EPILOG = """\
-study files (TOML; the packaged ones can be named: paper, paper-subset, question-316, smoke,
-compare, cutoff-study, and sensitivity-{constant-init,l1,amax,linear-input}, network A or B with
-one of the paper's ambiguities resolved the other way):
+study files (TOML; the packaged ones can be named: paper, paper-code (the paper's grid under the
+authors' code protocol), paper-subset, question-316, smoke, compare, cutoff-study, and
+sensitivity-{constant-init,l1,amax,linear-input}, network A or B with one of the paper's
+ambiguities resolved the other way):
   name = "mystudy"               # default: the file name
+  protocol = "paper-code"        # paper-text (default) or paper-code, or a protocol file: the
+                                 # defaults of [train] and of the spec keys (file keys win)
   output = "studies/mystudy"     # relative to the working directory; --output overrides
   chunk_size = 10                # seeds per task: one task = one size x a chunk of seeds,
                                  # trained as one vmapped ensemble
-  [train]                        # epochs, batch_size, learning_rate, l1, adam_eps, gradient
+  [train]                        # epochs, batch_size, learning_rate, l1, l2, split, adam_eps,
+                                 # gradient, checkpoint_epochs
   epochs = 200
   [beyond]                       # loss, detector_efficiency, shots, train_noise_bits
   [[group]]                      # a grid: modes x layers (x cutoffs), repeatable
@@ -106,12 +112,14 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                        description="Run or resume a study (see 'hybridcv sweep --help').",
                        epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     r.add_argument("study", metavar="STUDY",
-                   help="the name of a packaged study (paper, paper-subset, question-316, "
-                        "smoke, compare, cutoff-study, sensitivity-*), a study TOML file, or a "
-                        "study folder (resumes the study of its study.json). A packaged name "
-                        "wins over a same-named local folder unless given as a path (./smoke)")
+                   help="the name of a packaged study (paper, paper-code, paper-subset, "
+                        "question-316, smoke, compare, cutoff-study, sensitivity-*), a study "
+                        "TOML file, or a study folder (resumes the study of its study.json). A "
+                        "packaged name wins over a same-named local folder unless given as a "
+                        "path (./smoke)")
     r.add_argument("--output", "-o", metavar="DIR",
                    help="study folder (default: the study's 'output', e.g. studies/NAME)")
+    add_protocol_arg(r)
     add_beyond_args(r)  # the same flags as train/compare; they override [beyond]
     add_executor_args(r, compile_cache=True)
     o = r.add_argument_group("other")
@@ -213,14 +221,23 @@ def load_study_arg(args: argparse.Namespace, arg: str) -> Any:
     study folder whose ``study.json`` holds it), saying on stderr which was taken when a
     packaged name is also a local folder or file."""
     from hybridcv.sweep.executors import read_manifest
-    from hybridcv.sweep.study_file import load_study, locate_study
+    from hybridcv.sweep.study_file import configure, load_study, locate_study
 
     src = locate_study(arg)
     if src.note:
         note(args, f"hybridcv: {src.note}")
+    protocol = getattr(args, "protocol", None)
     if src.kind == "folder":  # a study folder: resume the study its manifest holds
+        if protocol is not None:
+            raise ValueError(f"--protocol {protocol}: {arg!r} is a study folder, whose "
+                             "manifest fixes its protocol; run the study file or packaged "
+                             "study with --protocol into another folder")
         return read_manifest(src.path)
-    return load_study(arg if src.kind == "packaged" else src.path)
+    source = arg if src.kind == "packaged" else src.path
+    if protocol is not None:
+        protocol_of(args)  # a bad name is named as the flag's
+        return configure(source, packaged_only=src.kind == "packaged", protocol=protocol)
+    return load_study(source)
 
 
 def run_run(args: argparse.Namespace) -> int:

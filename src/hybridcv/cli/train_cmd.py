@@ -24,6 +24,7 @@ from hybridcv.cli.common import (
     emit,
     options_from_args,
     progress_of,
+    protocol_of,
     run_study_args,
     seeds_from_args,
     spec_from_args,
@@ -44,6 +45,7 @@ examples:
   hybridcv train --modes 2 --layers 1 --cutoff 11 --loss 0.9 --shots 100 -o runs/A-lossy
   hybridcv train --modes 2 --layers 1 --train-noise-bits 6 -o runs/A-noise-aware
   hybridcv train --kind classical --seeds 3 --epochs 20 --json   # the summary as JSON
+  hybridcv train --protocol paper-code -o runs/A-code   # the authors' code protocol
 """
 
 
@@ -74,7 +76,8 @@ def run(args: argparse.Namespace) -> int:
     seeds = seeds_from_args(args)
     options = options_from_args(args).for_kind(spec.kind)
     out = check_output_dir(args.output or default_output(spec))  # created by the run
-    study = single_network_study(spec, config, seeds, out, options)
+    study = single_network_study(spec, config, seeds, out, options,
+                                 protocol=protocol_of(args))
     with x64_for(getattr(spec, "dtype", "complex64")):
         result = run_study_args(study, args, progress=progress_of(args),
                                 force="same-name")

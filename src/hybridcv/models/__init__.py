@@ -20,7 +20,13 @@ from hybridcv.models.counting import (
 from hybridcv.models.forward import GRADIENTS, ForwardFn, make_forward
 from hybridcv.models.hybrid import Forward, hybrid_forward, quantum_layer
 from hybridcv.models.lossy import IDEAL, LossModel
-from hybridcv.models.network import clip_params, forward, init_params, l1_amplitudes
+from hybridcv.models.network import (
+    clip_params,
+    forward,
+    init_params,
+    l1_amplitudes,
+    l2_amplitudes,
+)
 from hybridcv.models.param_shift import parameter_shift_forward, parameter_shift_grad
 from hybridcv.models.spec import (
     ClassicalSpec,
@@ -46,6 +52,7 @@ __all__ = [
     "IDEAL", "KINDS", "ClassicalSpec", "Forward", "ForwardFn", "HybridSpec", "LossModel", "Spec",
     "classical_parameter_count", "classical_widths", "clip_params", "count_parameters",
     "cv_shapes", "find_a_max", "forward", "hybrid_forward", "hybrid_parameter_count",
-    "init_params", "l1_amplitudes", "make_forward", "make_spec", "parameter_shift_forward",
-    "parameter_shift_grad", "quantum_layer", "require_a_max", "resolve_a_max", "spec_from_dict",
+    "init_params", "l1_amplitudes", "l2_amplitudes", "make_forward", "make_spec",
+    "parameter_shift_forward", "parameter_shift_grad", "quantum_layer", "require_a_max",
+    "resolve_a_max", "spec_from_dict",
 ]

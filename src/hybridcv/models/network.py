@@ -56,3 +56,12 @@ def l1_amplitudes(params: dict) -> jax.Array:
         return jnp.zeros(())
     return sum(jnp.sum(jnp.abs(cv[n])) for n in AMPLITUDE_NAMES)
 
+
+
+def l2_amplitudes(params: dict) -> jax.Array:
+    """``sum r^2 + sum a^2`` over the CV layers (Keras ``regularizers.L2``, the authors' code
+    protocol, docs/method.md §12); 0 for classical nets."""
+    cv = params.get("cv")
+    if cv is None:
+        return jnp.zeros(())
+    return sum(jnp.sum(jnp.square(cv[n])) for n in AMPLITUDE_NAMES)

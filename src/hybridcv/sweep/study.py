@@ -12,12 +12,13 @@ resumes, distributes and takes every run option the same way.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
 from hybridcv.models.spec import Spec, make_spec
 from hybridcv.models.vocab import KINDS
+from hybridcv.protocol import DEFAULT_PROTOCOL, Protocol
 from hybridcv.records import run_id
 from hybridcv.train.loop import TrainConfig
 from hybridcv.train.options import RunOptions
@@ -149,6 +150,10 @@ class Study:
     #: beyond-the-paper settings for every run (``[beyond]``: loss, detector_efficiency, shots,
     #: train_noise_bits); they enter the records' options and run ids
     beyond: RunOptions = field(default_factory=RunOptions)
+    #: the protocol the study follows (:mod:`hybridcv.protocol`; ``protocol = "paper-code"`` in
+    #: its file): its settings are already in the sizes and the training settings (a file's
+    #: own keys win over them); its name and report settings go into every record
+    protocol: Protocol = field(default_factory=Protocol)
 
     def train_config(self, kind: str) -> TrainConfig:
         """The training settings of a network of ``kind`` (:meth:`TrainConfig.for_kind`)."""
@@ -196,22 +201,28 @@ class Study:
         return sum(len(s.seeds) for s in self.sizes if s.kind == kind)
 
     def with_output(self, output: str | Path) -> Study:
-        return Study(self.name, self.sizes, self.train, Path(output), self.chunk_size,
-                     self.description, self.source, self.beyond)
+        return replace(self, output=Path(output))
 
     def with_beyond(self, **settings: Any) -> Study:
         """The same study with beyond-the-paper settings merged in (None values ignored)."""
         merged = self.beyond.to_record()
         merged.update({k: v for k, v in settings.items() if v is not None})
-        return Study(self.name, self.sizes, self.train, self.output, self.chunk_size,
-                     self.description, self.source, RunOptions.from_record(merged))
+        return replace(self, beyond=RunOptions.from_record(merged))
 
     def to_dict(self) -> dict[str, Any]:
-        """The study in the TOML schema (one group per size); ``study_from_dict`` inverts it."""
+        """The study in the TOML schema (one group per size); ``study_from_dict`` inverts it.
+        The protocol is named only when it is not the default (so the manifests of studies
+        written before protocols existed are unchanged)."""
         return {"name": self.name, "description": self.description, "output": str(self.output),
+                **({"protocol": self.protocol.name}
+                   if self.protocol.name != DEFAULT_PROTOCOL else {}),
                 "chunk_size": self.chunk_size, "train": self.train.settings(),
                 **({"beyond": self.beyond.to_record()} if not self.beyond.plain else {}),
                 "group": [s.to_dict() for s in self.sizes]}
+
+    def protocol_record(self) -> dict[str, Any]:
+        """What a record of this study says of its protocol (:func:`protocol_record`)."""
+        return protocol_record(self.protocol)
 
     def definition(self) -> dict[str, Any]:
         """What determines the study's runs (no output folder): to compare two studies."""
@@ -246,12 +257,21 @@ def check_gradient(where: str, train: TrainConfig, sizes: Iterable[Size],
                          "detector_efficiency or shots")
 
 
+def protocol_record(protocol: Protocol) -> dict[str, Any]:
+    """A record's ``protocol``: the name, and the report settings (which are nowhere else in
+    the record; the network and training settings are its spec and train_config)."""
+    report = protocol.settings()["report"]
+    return {"name": protocol.name, **report}
+
+
 def single_network_study(spec: Spec, config: TrainConfig, seeds: Iterable[int],
                          output: str | Path, beyond: RunOptions | None = None,
-                         name: str = "train") -> Study:
+                         name: str = "train", protocol: Protocol | None = None) -> Study:
     """A study of one network: ``seeds`` of ``spec`` trained with ``config`` as one ensemble
-    (what ``hybridcv train`` runs)."""
+    (what ``hybridcv train`` runs), under ``protocol`` (its name and report settings go into
+    the records; the spec and config already carry its other settings)."""
     size = Size.of_spec(spec, seeds)
     check_gradient(name, config, (size,), beyond or RunOptions())
     return Study(name, (size,), config, Path(output), size.chunk_size,
-                 f"{size.label}, {len(size.seeds)} seeds", None, beyond or RunOptions())
+                 f"{size.label}, {len(size.seeds)} seeds", None, beyond or RunOptions(),
+                 protocol or Protocol())

@@ -7,6 +7,9 @@ study, docs/method.md §4 and A8)::
 
     name = "paper"                  # [A-Za-z0-9_.-]+; default: the file's stem
     description = "..."             # optional, free text
+    protocol = "paper-code"         # optional: a packaged protocol (paper-text, the default, or
+                                    # paper-code) or a protocol file; its settings are the
+                                    # defaults of [train] and of every group's spec keys
     output = "studies/paper"        # default "studies/<name>"; relative to the working directory
     chunk_size = 10                 # seeds per task (one vmapped ensemble); default 10
 
@@ -15,6 +18,8 @@ study, docs/method.md §4 and A8)::
     batch_size = 32
     learning_rate = 0.001
     l1 = 0.01
+    l2 = 0.0                        # L2 weight on the CV-layer amplitudes (paper-code: 0.1)
+    split = "integer"               # or "onehot": how the 700/300 split is stratified
     adam_eps = 1e-7
     gradient = "autodiff"           # or "parameter_shift" (hybrid groups only, no loss/shots)
     checkpoint_epochs = [1, 195]    # parameters also kept after these epochs ("last" allowed);
@@ -38,6 +43,10 @@ study, docs/method.md §4 and A8)::
 
 Every (kind, modes, layers, cutoff) may appear in one group only. Loading validates everything
 and raises ``ValueError``/``TypeError`` naming the file, the key and the allowed values.
+
+**Precedence.** A key of the file wins over its protocol; :func:`configure` (the command
+line) wins over the file: its ``protocol`` replaces the file's and its settings, and its
+``train``/``hybrid`` settings win over both.
 """
 
 from __future__ import annotations
@@ -52,6 +61,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.models.vocab import KINDS
+from hybridcv.protocol import Protocol, load_protocol
 from hybridcv.sweep.study import DEFAULT_CHUNK_SIZE, SPEC_OPTIONS, Size, Study, check_gradient
 from hybridcv.train.loop import TrainConfig
 from hybridcv.train.options import RunOptions
@@ -59,11 +69,12 @@ from hybridcv.train.options import RunOptions
 __all__ = ["StudySource", "configure", "is_path_argument", "load_study", "locate_study",
            "packaged_studies", "read_study_table", "resolve_study_path", "study_from_dict"]
 
-TOP_KEYS = ("name", "description", "output", "chunk_size", "train", "beyond", "group")
+TOP_KEYS = ("name", "description", "protocol", "output", "chunk_size", "train", "beyond",
+            "group")
 GROUP_KEYS = ("kind", "modes", "layers", "cutoffs", "seeds", "chunk_size")
 TRAIN_KEYS = tuple(f.name for f in fields(TrainConfig))
 TRAIN_INTS = ("epochs", "batch_size")
-TRAIN_STRINGS = ("gradient",)
+TRAIN_STRINGS = ("gradient", "split")
 _NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
 
 
@@ -123,12 +134,21 @@ def _chunk(where: str, v: Any) -> int:
     return v
 
 
-def _train(where: str, v: Any) -> TrainConfig:
+def _protocol(where: str, v: Any) -> Protocol:
+    if not isinstance(v, str):
+        raise _fail(where, f"expected a protocol's name or a protocol file, got {v!r}")
+    try:
+        return load_protocol(v)
+    except ValueError as exc:
+        raise _fail(where, str(exc)) from None
+
+
+def _train(where: str, v: Any, protocol: Protocol) -> TrainConfig:
     if not isinstance(v, Mapping):
         raise _fail(where, f"expected a table of {', '.join(TRAIN_KEYS)}, got {v!r}")
     _check_keys(where, v, TRAIN_KEYS)
-    kw = dict(v)
-    for k in ("learning_rate", "l1", "adam_eps"):
+    kw = {**protocol.train_settings(), **v}
+    for k in ("learning_rate", "l1", "l2", "adam_eps"):
         if k in kw and _is_int(kw[k]):
             kw[k] = float(kw[k])
     for k, x in kw.items():
@@ -150,7 +170,16 @@ def _train(where: str, v: Any) -> TrainConfig:
         raise _fail(where, str(exc)) from None
 
 
-def _group(where: str, g: Any, default_chunk: int) -> list[Size]:
+def _protocol_spec_options(protocol: Protocol, kind: str) -> dict[str, Any]:
+    """The protocol's spec settings of ``kind`` that differ from the spec's defaults (a study
+    under the default protocol keeps the groups of its manifest unchanged)."""
+    from hybridcv.models.spec import make_spec
+
+    default = make_spec(kind, modes=1, layers=1).to_dict()
+    return {k: v for k, v in protocol.spec_options(kind).items() if default.get(k) != v}
+
+
+def _group(where: str, g: Any, default_chunk: int, protocol: Protocol) -> list[Size]:
     if not isinstance(g, Mapping):
         raise _fail(where, f"expected a table, got {g!r}")
     kind = g.get("kind")
@@ -173,7 +202,9 @@ def _group(where: str, g: Any, default_chunk: int) -> list[Size]:
         if "cutoffs" in g:
             raise _fail(where, "'cutoffs' is for hybrid groups only")
         cutoffs = (None,)
-    options = tuple(sorted((k, g[k]) for k in SPEC_OPTIONS[kind] if k in g))
+    merged = {**_protocol_spec_options(protocol, kind),
+              **{k: g[k] for k in SPEC_OPTIONS[kind] if k in g}}
+    options = tuple(sorted(merged.items()))
     sizes = []
     for m in modes:
         for layer in layers:
@@ -204,14 +235,15 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
     if not (isinstance(output, str) and output.strip()):
         raise _fail(f"{where}: output", f"expected a folder path, got {output!r}")
     chunk = _chunk(f"{where}: chunk_size", d.get("chunk_size", DEFAULT_CHUNK_SIZE))
-    train = _train(f"{where}: train", d.get("train", {}))
+    protocol = _protocol(f"{where}: protocol", d["protocol"]) if "protocol" in d else Protocol()
+    train = _train(f"{where}: train", d.get("train", {}), protocol)
     groups = d.get("group")
     if not (isinstance(groups, list) and groups):
         raise _fail(where, "needs at least one [[group]] table (kind, modes, layers, seeds)")
     sizes: list[Size] = []
     seen: dict[tuple, int] = {}
     for i, g in enumerate(groups):
-        for s in _group(f"{where}: group[{i}]", g, chunk):
+        for s in _group(f"{where}: group[{i}]", g, chunk, protocol):
             if s.key() in seen:
                 raise _fail(f"{where}: group[{i}]", f"size {s.label} already comes from "
                                                     f"group[{seen[s.key()]}]")
@@ -219,7 +251,8 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
             sizes.append(s)
     beyond = _beyond(f"{where}: beyond", d.get("beyond", {}))
     check_gradient(f"{where}: train.gradient", train, sizes, beyond)
-    return Study(name, tuple(sizes), train, Path(output), chunk, description, source, beyond)
+    return Study(name, tuple(sizes), train, Path(output), chunk, description, source, beyond,
+                 protocol)
 
 
 # ---- files and packaged studies --------------------------------------------------------------
@@ -325,24 +358,36 @@ def configure(source: str | Path, *, packaged_only: bool = False,
               output: str | Path | None = None,
               seeds: Iterable[int] | None = None, train: Mapping[str, Any] | None = None,
               hybrid: Mapping[str, Any] | None = None,
-              beyond: Mapping[str, Any] | None = None) -> Study:
+              beyond: Mapping[str, Any] | None = None,
+              classical: Mapping[str, Any] | None = None,
+              protocol: str | None = None) -> Study:
     """A study file or packaged study with settings replaced, validated as a study file is:
+    ``protocol`` replaces the file's (and the file's own keys of the settings it fixes),
     ``seeds`` for every group (each size then trains as one ensemble), ``train`` keys,
-    ``hybrid`` keys of the hybrid groups (``cutoffs``, ``a_max``, ...; ``None`` values
-    ignored), ``beyond`` settings merged in (``None`` values ignored) and the ``output``
+    ``hybrid`` (``classical``) keys of the hybrid (classical) groups (``cutoffs``, ``a_max``,
+    ...), ``beyond`` settings merged in (``None`` values ignored everywhere) and the ``output``
     folder. ``packaged_only``: ``source`` names a packaged study, never a file."""
     data, where, stem = read_study_table(source, packaged_only)
     data = dict(data)
     groups = [dict(g) for g in data.get("group", [])]
+    if protocol is not None:
+        chosen = load_protocol(protocol)
+        data["protocol"] = str(protocol)
+        data["train"] = {k: v for k, v in data.get("train", {}).items()
+                         if k not in chosen.train_settings()}
+        for g in groups:
+            for k in chosen.spec_options(str(g.get("kind"))):
+                g.pop(k, None)
     if seeds is not None:
         seeds = [int(s) for s in seeds]
         for g in groups:
             g["seeds"], g["chunk_size"] = seeds, max(len(seeds), 1)
     for g in groups:
-        if g.get("kind") == "hybrid":
-            g.update({k: v for k, v in (hybrid or {}).items() if v is not None})
+        settings = hybrid if g.get("kind") == "hybrid" else classical
+        g.update({k: v for k, v in (settings or {}).items() if v is not None})
     data["group"] = groups
-    data["train"] = {**data.get("train", {}), **dict(train or {})}
+    data["train"] = {**data.get("train", {}),
+                     **{k: v for k, v in (train or {}).items() if v is not None}}
     merged = {**data.get("beyond", {}), **{k: v for k, v in (beyond or {}).items()
                                           if v is not None}}
     if merged:

@@ -51,6 +51,7 @@ def task_payload(task: Task, study: Study, study_dir: str | os.PathLike,
         "seeds": list(task.seeds),
         "run_ids": list(task.run_ids),
         "options": study.run_options(task.size.kind).to_record(),
+        "protocol": study.protocol_record(),
         "compile_cache": None if compile_cache is None else str(compile_cache),
         "progress_files": bool(progress_files),
     }
@@ -128,11 +129,11 @@ def default_compile_cache() -> Path:
     return cache_dir() / "jax" / f"{socket.gethostname()}-{platform.machine()}"
 
 
-@functools.lru_cache(maxsize=1)
-def _paper_data() -> Any:
+@functools.lru_cache(maxsize=2)
+def _paper_data(split: str) -> Any:
     from hybridcv.train.run import paper_data
 
-    return paper_data()
+    return paper_data(split=split)
 
 
 class _ProgressFile:
@@ -163,7 +164,8 @@ def read_progress(study_dir: str | os.PathLike, task_id: str) -> float:
 
 
 def train_task(spec: Any, config: Any, seeds: Sequence[int], options: Any,
-               progress: Callable | None = None, data: Any = None) -> list[dict]:
+               progress: Callable | None = None, data: Any = None,
+               protocol: dict[str, Any] | None = None) -> list[dict]:
     """Records of ``seeds`` of ``spec`` trained with ``config`` under ``options``
     (:class:`~hybridcv.train.options.RunOptions`): the hybrid's a_max resolved (the spec's, else
     the cached search), the options' forward function with ``config.gradient``, and for
@@ -179,7 +181,8 @@ def train_task(spec: Any, config: Any, seeds: Sequence[int], options: Any,
         bits = options.train_noise_bits
         return run.train_records(spec, config, list(seeds), data=data, a_max=a_max,
                                  progress=progress, options=options,
-                                 param_noise=None if bits is None else training_noise(bits))
+                                 param_noise=None if bits is None else training_noise(bits),
+                                 protocol=protocol)
 
 
 def run_task(payload: dict[str, Any],
@@ -248,7 +251,7 @@ def _run_claimed(payload: dict[str, Any], progress: Callable[[float, str], None]
                 reporter(epoch)
 
         records = train_task(spec, config, [s for s, _ in todo], options, on_epoch,
-                             data=_paper_data())
+                             data=_paper_data(config.split), protocol=payload.get("protocol"))
         (Path(study_dir) / RUNS_DIR).mkdir(parents=True, exist_ok=True)
         for rec, (seed, rid) in zip(records, todo, strict=True):
             if rec["run_id"] != rid:

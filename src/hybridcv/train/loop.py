@@ -3,7 +3,9 @@
 docs/method.md §4: Adam (lr 1e-3, Keras defaults beta = (0.9, 0.999), eps = 1e-7), batch 32 with
 the data reshuffled every epoch from the run's seed (700 samples -> 22 updates, the last one of 28
 samples), categorical cross-entropy, L1 (lambda = 0.01) on the CV-layer amplitudes r and a (§2.6),
-dense kernels and biases clipped to [-1, 1] after every update.
+dense kernels and biases clipped to [-1, 1] after every update. The protocol of the authors'
+code (:mod:`hybridcv.protocol`, ``paper-code``) changes the learning rate (5e-3), the
+regulariser (L2, ``l2 = 0.1``, no L1) and the data split (``split = "onehot"``).
 
 The last partial batch is padded to full size with zero-weight samples, so every step has one
 static shape and the epoch is a single ``lax.scan``; the weighted mean equals the partial batch's
@@ -37,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
+from hybridcv.data import DEFAULT_SPLIT, check_split
 from hybridcv.fock.validate import check_positive_int
 from hybridcv.models.forward import GRADIENTS, ForwardFn, make_forward
 from hybridcv.models.network import clip_params, init_params
@@ -54,8 +57,15 @@ class TrainConfig:
     epochs: int = 200
     batch_size: int = 32
     learning_rate: float = 1e-3
+    #: weight of ``sum |r| + sum |a|`` over the CV-layer amplitudes (the text's L1, §2.6)
     l1: float = 0.01
     adam_eps: float = 1e-7
+    #: weight of ``sum r^2 + sum a^2`` (Keras ``regularizers.L2(l2)``: the authors' code uses
+    #: 0.1); 0 by default, and then out of :meth:`to_dict` (existing run ids are unchanged)
+    l2: float = 0.0
+    #: how the 700/300 split is stratified (:data:`hybridcv.data.SPLITS`); the default
+    #: ``"integer"`` stays out of :meth:`to_dict`
+    split: str = "integer"
     #: "autodiff" (backprop through the simulation) or "parameter_shift" (the quantum layer's
     #: gradient from shifted circuits only, as on hardware; hybridcv.models.param_shift): which
     #: forward function the run's driver builds (:func:`hybridcv.models.make_forward`)
@@ -78,8 +88,12 @@ class TrainConfig:
             if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
 
-        if not (isinstance(self.l1, (int, float)) and math.isfinite(self.l1) and self.l1 >= 0):
-            raise ValueError(f"l1 must be a finite number >= 0, got {self.l1!r}")
+        for name in ("l1", "l2"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not (isinstance(v, (int, float)) and math.isfinite(v)
+                                           and v >= 0):
+                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        check_split(self.split)
 
     def check_sane(self) -> None:
         """``ValueError`` for settings that cannot be meant (issue 13): a learning rate above
@@ -95,8 +109,13 @@ class TrainConfig:
         """The settings that determine a run (a record's ``train_config``, its run id)."""
         d = asdict(self)
         del d["checkpoint_epochs"]
-        if d["gradient"] == "autodiff":  # the default stays out: existing run ids are unchanged
+        # defaults that came after the first studies stay out: existing run ids are unchanged
+        if d["gradient"] == "autodiff":
             del d["gradient"]
+        if d["l2"] == 0:
+            del d["l2"]
+        if d["split"] == DEFAULT_SPLIT:
+            del d["split"]
         return d
 
     def settings(self) -> dict[str, Any]:
@@ -216,7 +235,7 @@ class Trainer:
         """Weighted mean cross-entropy + l1 * (sum|r| + sum|a|); aux: per-sample ce, hit, trace."""
         used = params if self.param_noise is None else self.param_noise(key, params)
         out = self._forward(used, x, key)
-        obj, ce = objective(out.probs, y, params, self.config.l1, w)
+        obj, ce = objective(out.probs, y, params, self.config.l1, w, self.config.l2)
         hit = (jnp.argmax(out.probs, axis=-1) == y).astype(ce.dtype)
         return obj, (ce, hit, out.trace)
 

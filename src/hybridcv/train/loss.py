@@ -1,5 +1,6 @@
 """The training objective (docs/method.md §4): categorical cross-entropy on the softmax outputs,
-plus the L1 penalty on the CV-layer amplitudes (§2.6).
+plus the L1 penalty on the CV-layer amplitudes (§2.6) and, under the authors' code protocol, the
+L2 penalty instead (Keras ``regularizers.L2(0.1)``, docs/method.md §12).
 
 Labels come in either form: integer class indices ``(B,)`` (how :mod:`hybridcv.data` keeps
 them) or one-hot rows ``(B, C)`` (:func:`hybridcv.data.one_hot`, Keras' ``to_categorical``);
@@ -14,7 +15,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.models.network import forward, l1_amplitudes
+from hybridcv.models.network import forward, l1_amplitudes, l2_amplitudes
 from hybridcv.models.spec import Spec
 
 #: Keras clips probabilities to [eps, 1 - eps] inside the cross-entropy
@@ -60,17 +61,23 @@ def cross_entropy(probs: jax.Array, labels: jax.Array) -> jax.Array:
 
 
 def objective(probs: jax.Array, labels: jax.Array, params: Any, l1: float = L1,
-              weights: jax.Array | None = None) -> tuple[jax.Array, jax.Array]:
+              weights: jax.Array | None = None, l2: float = 0.0
+              ) -> tuple[jax.Array, jax.Array]:
     """The training objective of a batch and its per-sample cross-entropies ``(B,)``:
 
-    ``J = sum_i w_i l_i / sum_i w_i + l1 * (sum |r| + sum |a|)``
+    ``J = sum_i w_i l_i / sum_i w_i + l1 * (sum |r| + sum |a|) + l2 * (sum r^2 + sum a^2)``
 
     with ``l_i`` = :func:`cross_entropy` (labels in either form), ``w_i = 1`` unless
     ``weights (B,)`` are given (training pads its last partial batch with zero weights), and
-    the L1 term over the CV-layer amplitudes of ``params`` (0 for a classical network)."""
+    the L1 and L2 terms over the CV-layer amplitudes of ``params`` (0 for a classical network;
+    Keras adds a layer's regularisation losses to every batch's mean loss in the same way).
+    A zero weight adds no term (the program of a run without L2 is unchanged)."""
     ce = cross_entropy(probs, labels)
     mean = jnp.mean(ce) if weights is None else jnp.sum(weights * ce) / jnp.sum(weights)
-    return mean + l1 * l1_amplitudes(params), ce
+    obj = mean + l1 * l1_amplitudes(params)
+    if l2:
+        obj = obj + l2 * l2_amplitudes(params)
+    return obj, ce
 
 
 def training_loss(spec: Spec, params: Any, x: jax.Array, labels: jax.Array,

@@ -20,12 +20,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from hybridcv.data import load_dataset
+from hybridcv.data import DEFAULT_SPLIT, load_dataset
+from hybridcv.fock.kernel import resolve_kernel
 from hybridcv.models.amax import resolve_a_max
 from hybridcv.models.forward import ForwardFn
 from hybridcv.models.spec import HybridSpec, Spec
 from hybridcv.records import (
     RECORD_VERSION,
+    best_val_epoch,
+    default_protocol_record,
     device_name,
     mark_diverged,
     record_run_id,
@@ -36,9 +39,10 @@ from hybridcv.train.loop import Data, TrainConfig, train_ensemble
 from hybridcv.train.options import RunOptions
 
 
-def paper_data(dtype=jnp.float32) -> Data:
-    """The paper's dataset (docs/method.md §1) as device arrays."""
-    ds = load_dataset()
+def paper_data(dtype=jnp.float32, split: str = DEFAULT_SPLIT) -> Data:
+    """The paper's dataset (docs/method.md §1), split as ``split`` says
+    (:data:`hybridcv.data.SPLITS`), as device arrays."""
+    ds = load_dataset(split)
     return Data(jnp.asarray(ds.x_train, dtype), jnp.asarray(ds.y_train),
                 jnp.asarray(ds.x_val, dtype), jnp.asarray(ds.y_val))
 
@@ -51,8 +55,15 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
                   data: Data | None = None, a_max: float | None = None,
                   progress: Callable | None = None, options: RunOptions | None = None,
                   forward: ForwardFn | None = None,
-                  param_noise: Callable | None = None) -> list[dict]:
+                  param_noise: Callable | None = None,
+                  protocol: dict[str, Any] | None = None) -> list[dict]:
     """Train ``seeds`` of ``spec`` as one vmapped ensemble; one record per seed.
+
+    The data are the paper's, split as ``config.split`` says, unless ``data`` is given.
+    ``protocol``: what the records say of the protocol the run follows
+    (:func:`hybridcv.sweep.study.protocol_record`; default: the one its spec and config match,
+    :func:`hybridcv.records.default_protocol_record`). Each record names the kernel that ran
+    its circuits (``"native"`` or ``"xla"``; ``null`` for a classical network) and its dtype.
 
     ``options`` (:class:`~hybridcv.train.options.RunOptions`) are stored in every record and
     enter its run id; the network trains with their forward function (with
@@ -67,7 +78,7 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
     if options.train_noise_bits is not None and param_noise is None:
         raise ValueError("options.train_noise_bits needs its weight-noise hook: pass "
                          "param_noise=hybridcv.noise.training_noise(bits)")
-    data = data or paper_data()
+    data = data or paper_data(split=config.split)
     if isinstance(spec, HybridSpec) and a_max is None:
         a_max = resolve_a_max(spec)
     if forward is None:
@@ -90,21 +101,26 @@ def train_records(spec: Spec, config: TrainConfig, seeds: list[int],
         "device": device_name(),
         "versions": versions(),
         "options": options.to_record(),
+        "protocol": dict(protocol) if protocol is not None
+        else default_protocol_record(spec.to_dict(), config.to_dict()),
+        "kernel": resolve_kernel() if isinstance(spec, HybridSpec) else None,
+        "dtype": spec.dtype if isinstance(spec, HybridSpec) else "float32",
+        "n_val": int(data.y_val.shape[0]),
     }
     diverged = metrics.pop("diverged_epoch")
     records = []
     for i, seed in enumerate(seeds):
         m = {k: v[i].astype(float).tolist() for k, v in metrics.items()}
-        val = np.asarray(m["val_acc"])
+        best_epoch, best = best_val_epoch(m["val_acc"])
         rec = {
             **common,
             "seed": int(seed),
             "status": "ok",
             "diverged_epoch": None,
             "metrics": m,
-            "max_val_acc": float(val.max()),
-            "argmax_val_epoch": int(val.argmax()),
-            "final_val_acc": float(val[-1]),
+            "max_val_acc": best,
+            "argmax_val_epoch": best_epoch,
+            "final_val_acc": float(m["val_acc"][-1]),
             "final_train_acc": float(m["train_acc"][-1]),
             "min_trace": float(np.min(m["min_trace"])),
             "initial_params": tree_to_lists(_seed_slice(initial_params, i)),
