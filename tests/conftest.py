@@ -92,7 +92,8 @@ def no_x64():
     yield from _x64_set_to(False)
 
 
-def fake_records(spec, config, seeds, device: str = "fake") -> list[dict]:
+def fake_records(spec, config, seeds, device: str = "fake", options=None, a_max=None,
+                 protocol=None) -> list[dict]:
     """Valid records of ``seeds`` for ``spec`` and ``config`` as ``train_records`` writes them,
     with the right run ids and no training: validation accuracy 0.25 at epoch 0, then
     ``0.5 + seed / 100`` at every epoch; the stand-in of the fake trainers of the sweep tests."""
@@ -107,13 +108,15 @@ def fake_records(spec, config, seeds, device: str = "fake") -> list[dict]:
     for s in seeds:
         acc = [0.25] + [0.5 + s / 100] * config.epochs
         rec = {"record_version": RECORD_VERSION, "status": "ok", "diverged_epoch": None,
-               "options": {}, "spec": spec.to_dict(), "train_config": config.to_dict(),
+               "options": {} if options is None else options.to_record(),
+               "spec": spec.to_dict(), "train_config": config.to_dict(),
                "seed": int(s), "n_params": spec.n_params,
                "metrics": {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS},
                "max_val_acc": max(acc), "final_val_acc": acc[-1], "final_train_acc": 0.6,
-               "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": None, "wall_time_s": 0.0,
+               "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": a_max, "wall_time_s": 0.0,
                "ensemble_size": len(seeds), "device": device,
-               "protocol": default_protocol_record(spec.to_dict(), config.to_dict()),
+               "protocol": protocol or default_protocol_record(spec.to_dict(),
+                                                               config.to_dict()),
                "kernel": None, "dtype": getattr(spec, "dtype", "float32"), "n_val": 300}
         rec["run_id"] = record_run_id(rec)
         recs.append(rec)

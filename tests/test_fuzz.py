@@ -21,6 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings  # hypothesis is in the test extra
 from hypothesis import strategies as st
 
+from conftest import fake_records
 from hybridcv.cli.main import main
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
@@ -171,22 +172,8 @@ def test_fuzz_study_files_long(case):
 
 
 # ---- train: flags ----------------------------------------------------------------------------
-def fake_train_task(spec, config, seeds, options, progress=None, data=None):
-    from hybridcv.records import METRIC_KEYS, RECORD_VERSION, record_run_id
-
-    recs = []
-    for s in seeds:
-        acc = [0.25] + [0.5] * config.epochs
-        rec = {"record_version": RECORD_VERSION, "status": "ok", "diverged_epoch": None,
-               "options": options.to_record(), "spec": spec.to_dict(),
-               "train_config": config.to_dict(), "seed": int(s), "n_params": spec.n_params,
-               "metrics": {k: acc if "acc" in k else [1.0] * len(acc) for k in METRIC_KEYS},
-               "max_val_acc": 0.5, "final_val_acc": 0.5, "final_train_acc": 0.5,
-               "argmax_val_epoch": 1, "min_trace": 1.0, "a_max": 0.1, "wall_time_s": 0.0,
-               "ensemble_wall_time_s": 0.0, "ensemble_size": len(seeds), "device": "fake"}
-        rec["run_id"] = record_run_id(rec)
-        recs.append(rec)
-    return recs
+def fake_train_task(spec, config, seeds, options, progress=None, data=None, protocol=None):
+    return fake_records(spec, config, seeds, options=options, a_max=0.1, protocol=protocol)
 
 
 flag_values = {

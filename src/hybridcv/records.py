@@ -116,7 +116,7 @@ def record_run_id(record: Mapping[str, Any]) -> str:
 
 def is_run_id(value: Any) -> bool:
     """Whether ``value`` is a run id (:data:`RUN_ID_RE`: 16 lowercase hex digits)."""
-    return isinstance(value, str) and RUN_ID_RE.match(value) is not None
+    return isinstance(value, str) and RUN_ID_RE.fullmatch(value) is not None
 
 
 def check_run_id(value: Any, where: str = "run id") -> str:
@@ -325,8 +325,7 @@ def _check_schema(record: Mapping[str, Any], where: str) -> None:
             raise bad(f"diverged_epoch must be an epoch >= 0 (or null), got {ep!r}")
     rid = record.get("run_id")
     if rid is not None and not is_run_id(rid):
-        raise bad(f"'run_id' must be a run id (16 lowercase hex digits), got "
-                  f"{str(rid)[:80]!r}")
+        raise bad(f"'run_id' {str(rid)[:80]!r} is not a run id (16 lowercase hex digits)")
     if not isinstance(record.get("protocol"), Mapping) or not isinstance(
             record["protocol"].get("name"), str):
         raise bad(f"'protocol' must be a table with a 'name', got "
@@ -456,7 +455,7 @@ def write_record(folder: str | os.PathLike, record: dict[str, Any]) -> Path:
     ``ValueError`` for a record whose ``run_id`` is not a run id or not the one its contents
     hash to (a record from a bundle or another machine never names its own path)."""
     implied = record_run_id(record)
-    rid = record.get("run_id") or implied
+    rid = implied if record.get("run_id") is None else record["run_id"]
     path = record_path(folder, rid)
     if rid != implied:
         raise RecordError(str(path), f"damaged record: its contents are run {implied}, not "
@@ -577,13 +576,26 @@ def read_bundle(path: str | os.PathLike) -> tuple[dict[str, Any], list[dict[str,
         raise ValueError(f"{str(path)!r}: the header says {head['n_records']} records, the file "
                          f"holds {len(lines) - 1} (truncated?)")
     records = []
+    seen: dict[str, int] = {}
     for i, line in enumerate(lines[1:], start=2):
         where = f"{path}:{i}"
         try:
             rec = json.loads(line)
         except json.JSONDecodeError as exc:
             raise RecordError(where, f"damaged record: not valid JSON ({exc})") from None
-        records.append(upgrade(rec, where=where))
+        rec = upgrade(rec, where=where)
+        rid = rec.get("run_id")
+        if rid is not None and all(k in rec for k in ("train_config", "seed")):
+            implied = record_run_id(rec)
+            if implied != rid:
+                raise RecordError(where, f"damaged record: it says run {rid}, its contents are "
+                                         f"run {implied}")
+        if rid is not None:
+            if rid in seen:
+                raise RecordError(where, f"damaged bundle: run {rid} is in it twice (lines "
+                                         f"{seen[rid]} and {i})")
+            seen[rid] = i
+        records.append(rec)
     return head, records
 
 

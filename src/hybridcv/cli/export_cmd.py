@@ -96,8 +96,12 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def default_output(record: dict, fmt: str) -> str:
-    """``export-<run_id>-<format>``: where ``export`` writes without ``--output``."""
-    return f"export-{record.get('run_id') or 'run'}-{fmt}"
+    """``export-<run_id>-<format>``: where ``export`` writes without ``--output`` (in the
+    working directory: the run id is checked to be one, so it never names another folder)."""
+    from hybridcv.records import check_run_id
+
+    rid = record.get("run_id")
+    return f"export-{'run' if rid is None else check_run_id(rid, 'the record')}-{fmt}"
 
 
 def run_import(args: argparse.Namespace) -> int:
@@ -106,8 +110,13 @@ def run_import(args: argparse.Namespace) -> int:
     from hybridcv.fock.conventions import x64_for
 
     manifest = Path(args.folder) / "manifest.json"
-    dtype = (json.loads(manifest.read_text()).get("spec", {}).get("dtype", "complex64")
-             if manifest.exists() else "complex64")
+    dtype = "complex64"
+    try:
+        spec = json.loads(manifest.read_text()).get("spec", {})
+        dtype = spec.get("dtype", dtype) if spec.get("dtype") in ("complex64",
+                                                                  "complex128") else dtype
+    except (OSError, ValueError, AttributeError):
+        pass  # load_exported names what is wrong
     with x64_for(dtype):
         return _import(args)
 

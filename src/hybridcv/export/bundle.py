@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -254,6 +255,26 @@ class ExportedNetwork:
         return forward(self.spec, self.params, x, self.a_max)
 
 
+#: what an export folder's files may be called: a plain file name, no folder, not hidden
+_MEMBER_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
+
+
+def _member(folder: Path, manifest: Mapping[str, Any], key: str) -> Path:
+    """The file ``manifest["files"][key]`` of an export folder: a plain file name inside
+    ``folder`` and a regular file, else ``ValueError`` naming the key (a manifest never makes
+    the importer read a file outside its folder)."""
+    files = manifest.get("files")
+    name = files.get(key) if isinstance(files, Mapping) else None
+    where = f"{str(folder / MANIFEST)!r}: files.{key}"
+    if not (isinstance(name, str) and _MEMBER_RE.fullmatch(name)):
+        raise ValueError(f"{where} must be the name of a file in the export folder, got "
+                         f"{str(name)[:80]!r}")
+    target = folder / name
+    if target.resolve().parent != folder.resolve() or not target.is_file():
+        raise ValueError(f"{where}: {name!r} is not a regular file of the export folder")
+    return target
+
+
 def load_exported(path: str | os.PathLike) -> ExportedNetwork:
     """Rebuild a network from an export folder (either format); ``ValueError``/
     ``FileNotFoundError`` naming what is wrong or missing."""
@@ -262,26 +283,38 @@ def load_exported(path: str | os.PathLike) -> ExportedNetwork:
     if not mpath.exists():
         raise FileNotFoundError(f"{str(path)!r} is not a hybridcv export (no {MANIFEST})")
     manifest = read_json(mpath)
+    if not isinstance(manifest, dict):
+        raise ValueError(f"{str(mpath)!r}: a manifest is a JSON object, got "
+                         f"{type(manifest).__name__}")
     fmt = manifest.get("format")
     if fmt not in FORMATS or manifest.get("export_version") != EXPORT_VERSION:
         raise ValueError(f"{str(mpath)!r}: format {fmt!r} / export_version "
                          f"{manifest.get('export_version')!r} not readable (expected one of "
                          f"{list(FORMATS)}, version {EXPORT_VERSION})")
-    spec = spec_from_dict(manifest["spec"])
+    for key in ("spec", "a_max", "files"):
+        if key not in manifest:
+            raise ValueError(f"{str(mpath)!r}: the manifest has no {key!r}")
+    try:
+        spec = spec_from_dict(manifest["spec"])
+    except (TypeError, ValueError, KeyError, AttributeError) as exc:
+        raise ValueError(f"{str(mpath)!r}: invalid spec: {exc}") from None
+    if not isinstance(spec, HybridSpec):
+        raise ValueError(f"{str(mpath)!r}: an export holds a hybrid network, got "
+                         f"{spec.kind!r}")
     rdt = real_dtype(spec)
-    with np.load(path / manifest["files"]["classical"]) as z:
+    with np.load(_member(path, manifest, "classical")) as z:
         params: dict[str, Any] = {
             layer: {k: np.asarray(z[f"{layer}_{k}"], rdt) for k in ("kernel", "bias")}
             for layer in ("dense_in", "dense_out")}
     if fmt == "pennylane":
-        with np.load(path / manifest["files"]["cv_layers"]) as z:
+        with np.load(_member(path, manifest, "cv_layers")) as z:
             missing = [n for n in PENNYLANE_ORDER if n not in z.files]
             if missing:
                 raise ValueError(f"{manifest['files']['cv_layers']} lacks arrays {missing}")
             cv = pennylane_arrays({n: z[n] for n in PENNYLANE_ORDER}, spec.layers, spec.modes,
                                   rdt)
     else:
-        prog = parse_blackbird((path / manifest["files"]["circuit"]).read_text())
+        prog = parse_blackbird(_member(path, manifest, "circuit").read_text())
         if prog.target_options.get("cutoff_dim") != spec.cutoff:
             raise ValueError(f"{CIRCUIT}: cutoff_dim {prog.target_options.get('cutoff_dim')} "
                              f"differs from the spec's cutoff {spec.cutoff}")

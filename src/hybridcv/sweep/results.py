@@ -321,12 +321,15 @@ def default_restore_dir(bundle: str | os.PathLike) -> Path:
     ``./STEM`` for a bundle ``STEM.jsonl.gz`` that carries no study manifest. (The output
     folder recorded in the manifest is a path on the machine that ran the study.)"""
     from hybridcv.records import BUNDLE_SUFFIX, read_bundle
-    from hybridcv.sweep.study_file import load_study, packaged_studies
+    from hybridcv.sweep.study_file import is_study_name, load_study, packaged_studies
 
     head, _ = read_bundle(bundle)
     study = (head.get("manifest") or {}).get("study") or {}
     name = study.get("name")
     if isinstance(name, str) and name:
+        if not is_study_name(name):  # a name from a file never names a path
+            raise ValueError(f"{str(bundle)!r}: its manifest's study name {name[:80]!r} is not "
+                             "a study name; pass --output")
         if name in packaged_studies():
             return Path(load_study(name).output)
         return Path("studies") / name

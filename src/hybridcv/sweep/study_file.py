@@ -66,8 +66,9 @@ from hybridcv.sweep.study import DEFAULT_CHUNK_SIZE, SPEC_OPTIONS, Size, Study, 
 from hybridcv.train.loop import TrainConfig
 from hybridcv.train.options import RunOptions
 
-__all__ = ["StudySource", "configure", "is_path_argument", "load_study", "locate_study",
-           "packaged_studies", "read_study_table", "resolve_study_path", "study_from_dict"]
+__all__ = ["StudySource", "configure", "is_path_argument", "is_study_name", "load_study",
+           "locate_study", "packaged_studies", "read_study_table", "resolve_study_path",
+           "study_from_dict"]
 
 TOP_KEYS = ("name", "description", "protocol", "output", "chunk_size", "train", "beyond",
             "group")
@@ -75,10 +76,17 @@ GROUP_KEYS = ("kind", "modes", "layers", "cutoffs", "seeds", "chunk_size")
 TRAIN_KEYS = tuple(f.name for f in fields(TrainConfig))
 TRAIN_INTS = ("epochs", "batch_size")
 TRAIN_STRINGS = ("gradient", "split")
-_NAME_RE = re.compile(r"^[A-Za-z0-9_.-]+$")
+#: a study's name: letters, digits, '_', '.', '-', starting with a letter, digit or '_' (so
+#: never '.', '..' or a hidden name: it becomes a folder name, studies/<name>)
+_NAME_RE = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_.-]*$")
 
 
 # ---- validation ------------------------------------------------------------------------------
+def is_study_name(name: object) -> bool:
+    """Whether ``name`` is a valid study name (:data:`_NAME_RE`)."""
+    return isinstance(name, str) and _NAME_RE.fullmatch(name) is not None
+
+
 def _fail(where: str, msg: str) -> ValueError:
     return ValueError(f"{where}: {msg}")
 
@@ -226,8 +234,9 @@ def study_from_dict(d: Mapping[str, Any], source: str | None = None,
         raise TypeError(f"{where}: a study is a table, got {type(d).__name__}")
     _check_keys(where, d, TOP_KEYS)
     name = d.get("name", default_name)
-    if not (isinstance(name, str) and _NAME_RE.match(name)):
-        raise _fail(f"{where}: name", f"expected letters, digits, '_', '.', '-', got {name!r}")
+    if not is_study_name(name):
+        raise _fail(f"{where}: name", f"expected letters, digits, '_', '.', '-' (not starting "
+                                      f"with '.' or '-'), got {str(name)[:80]!r}")
     description = d.get("description", "")
     if not isinstance(description, str):
         raise _fail(f"{where}: description", f"expected a string, got {description!r}")
