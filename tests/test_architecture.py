@@ -5,7 +5,8 @@ and ``from ... import`` anywhere in a module counts, lazy ones inside functions 
 name taken from a package's ``__init__`` counts as an import of the submodule that defines it
 (the ``__init__`` files are the public faces, not nodes of the graph). Layers, bottom first:
 
-    0  hybridcv (version), hybridcv.errors, hybridcv.io, hybridcv.data, hybridcv.protocol,
+    0  hybridcv (version), hybridcv.errors, hybridcv.io, hybridcv.outcomes, hybridcv.data,
+       hybridcv.protocol,
        hybridcv.fock
     1  hybridcv.models
     2  hybridcv.records
@@ -33,7 +34,8 @@ from pathlib import Path
 SRC = Path(__file__).resolve().parents[1] / "src"
 PACKAGE = "hybridcv"
 LAYERS: tuple[tuple[str, ...], ...] = (
-    ("hybridcv", "hybridcv.errors", "hybridcv.io", "hybridcv.data", "hybridcv.protocol",
+    ("hybridcv", "hybridcv.errors", "hybridcv.io", "hybridcv.outcomes", "hybridcv.data",
+     "hybridcv.protocol",
      "hybridcv.fock"),
     ("hybridcv.models",),
     ("hybridcv.records",),

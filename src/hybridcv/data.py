@@ -19,7 +19,8 @@ on the one-hot split (:func:`svm_baseline`).
 Labels are kept as integer class indices, shape ``(N,)``; :func:`one_hot` gives the one-hot form
 ``(N, 4)`` (Keras' ``to_categorical``, §1). The cross-entropy loss of training
 (:func:`hybridcv.train.cross_entropy`, §4) takes either form and gives the same per-sample losses.
-The accuracy thresholds follow §7 (the fixed 0.72 SVM threshold, A15) and A12.
+The accuracy thresholds (the fixed 0.72 SVM threshold, §7, and A12's 0.30) are
+:mod:`hybridcv.outcomes`'.
 """
 
 from __future__ import annotations
@@ -32,6 +33,9 @@ from sklearn.datasets import make_classification
 from sklearn.model_selection import train_test_split
 from sklearn.preprocessing import MinMaxScaler
 from sklearn.svm import LinearSVC
+
+from hybridcv.outcomes import FAILED_THRESHOLD as _FAILED
+from hybridcv.outcomes import WELL_TRAINED_THRESHOLD as _WELL
 
 __all__ = [
     "FAILED_THRESHOLD",
@@ -71,13 +75,10 @@ SPLITS: tuple[str, ...] = ("integer", "onehot")
 DEFAULT_SPLIT: str = "integer"
 """The split of the paper's text (and of every record that names none)."""
 
-WELL_TRAINED_THRESHOLD: float = 0.72
-"""Max validation accuracy above which a network counts as well trained: the paper's linear-SVM
-score, kept fixed for comparability even though it recomputes to ~0.74 (docs/method.md §7, A15)."""
-
-FAILED_THRESHOLD: float = 0.30
-"""Max validation accuracy at or below which a network counts as failed; between this and
-:data:`WELL_TRAINED_THRESHOLD` it is poorly trained (docs/method.md A12)."""
+# the thresholds live in hybridcv.outcomes (one home; applied on integer counts of correct
+# predictions there); re-exported here for the readers of earlier versions
+WELL_TRAINED_THRESHOLD = _WELL
+FAILED_THRESHOLD = _FAILED
 
 
 @dataclass(frozen=True)

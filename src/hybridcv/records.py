@@ -230,14 +230,30 @@ def _is_number(v: Any) -> bool:
 
 
 def _finite(v: Any) -> bool:
-    return _is_number(v) and math.isfinite(v)
+    """A finite number (an integer too large for a float is not one)."""
+    if not _is_number(v):
+        return False
+    try:
+        return math.isfinite(v)
+    except OverflowError:
+        return False
 
 
 def _tree_finite(tree: Any) -> bool:
-    """True when every leaf of a nested dict/list tree is a finite number."""
+    """True when every leaf of a nested dict/list tree is a finite number (a list of numbers is
+    checked as one numpy array: records hold hundreds of thousands of parameters)."""
     if isinstance(tree, Mapping):
         return all(_tree_finite(v) for v in tree.values())
     if isinstance(tree, list | tuple):
+        if tree and not isinstance(tree[0], Mapping):
+            try:
+                a = np.asarray(tree)
+            except (ValueError, TypeError, OverflowError):  # ragged, or not numbers
+                a = None
+            if a is not None and a.dtype.kind in "fiu" and a.dtype != object:
+                return bool(np.isfinite(a).all()) if a.dtype.kind == "f" else True
+            if a is not None and a.dtype.kind in "bUSO" and a.ndim > 0 and a.dtype != object:
+                return False  # booleans or strings
         return all(_tree_finite(v) for v in tree)
     return _finite(tree)
 
@@ -454,10 +470,13 @@ def write_record(folder: str | os.PathLike, record: dict[str, Any]) -> Path:
     """Store one finished run's record under its run id, atomically; returns the file path.
     ``ValueError`` for a record whose ``run_id`` is not a run id or not the one its contents
     hash to (a record from a bundle or another machine never names its own path)."""
-    implied = record_run_id(record)
+    hashed = all(k in record for k in ("spec", "train_config", "seed"))
+    implied = record_run_id(record) if hashed else None
     rid = implied if record.get("run_id") is None else record["run_id"]
+    if rid is None:
+        raise RecordError(str(folder), "damaged record: no run_id and no train_config to hash")
     path = record_path(folder, rid)
-    if rid != implied:
+    if implied is not None and rid != implied:
         raise RecordError(str(path), f"damaged record: its contents are run {implied}, not "
                                      f"{rid}")
     record["run_id"] = rid
@@ -692,6 +711,39 @@ def select_hybrid(records: list[dict], where: str, run_id: str | None = None,
                          f"there: {listing}")
     raise ValueError(f"{len(hits)} hybrid runs in {where!r} match; choose one with --run-id, "
                      f"or --seed and --modes/--layers/--cutoff: {listing}")
+
+
+# ---- protocol settings of a record ------------------------------------------------------------
+def record_split(record: Mapping[str, Any]) -> str:
+    """How the run's 700/300 split was stratified (``train_config.split``; ``"integer"`` for a
+    run that names none): the data any evaluation of its network must use."""
+    from hybridcv.data import DEFAULT_SPLIT
+
+    train = record.get("train_config") or {}
+    return str(train.get("split", DEFAULT_SPLIT)) if isinstance(train, Mapping) else DEFAULT_SPLIT
+
+
+def records_split(records: list[Mapping[str, Any]], where: str = "the records") -> str:
+    """The one split of ``records`` (:func:`record_split`); ``ValueError`` when they mix splits
+    (they cannot be evaluated on one validation set)."""
+    splits = sorted({record_split(r) for r in records})
+    if len(splits) > 1:
+        raise ValueError(f"{where} mix data splits {splits}; select the runs of one protocol")
+    from hybridcv.data import DEFAULT_SPLIT
+
+    return splits[0] if splits else DEFAULT_SPLIT
+
+
+def figure_epochs(record: Mapping[str, Any]) -> tuple[int, int]:
+    """``(untrained, trained)``: the epochs of Fig. 2a/b and 2c/d for this run under its
+    protocol (``record["protocol"]``), each taken only if the record holds its parameters
+    (else 0 and the last epoch)."""
+    held = record_epochs(record)
+    proto = record.get("protocol") or {}
+    untrained = proto.get("untrained_epoch", 0)
+    trained = proto.get("trained_epoch")
+    return (untrained if untrained in held else 0,
+            trained if trained in held else last_epoch(record))
 
 
 # ---- checkpoints -----------------------------------------------------------------------------

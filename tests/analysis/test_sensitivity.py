@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 
@@ -12,10 +13,11 @@ from hybridcv.cli.main import main
 from hybridcv.records import write_record
 
 
-def rec(rid, acc, kind="hybrid", modes=2, layers=1, cutoff=11, status=None):
+def rec(name, acc, kind="hybrid", modes=2, layers=1, cutoff=11, status=None):
     spec = {"kind": kind, "modes": modes, "layers": layers}
     if kind == "hybrid":
         spec["cutoff"] = cutoff
+    rid = hashlib.sha256(name.encode()).hexdigest()[:16]  # a run id is 16 hex digits
     r = {"run_id": rid, "spec": spec, "seed": 0, "max_val_acc": acc,
          "metrics": {"val_acc": [0.25, acc]}}
     if status:

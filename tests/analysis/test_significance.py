@@ -88,3 +88,60 @@ def test_bootstrap_ci_small_and_degenerate():
     assert 0.7 - 1e-12 <= lo < 0.8 < hi <= 0.9 + 1e-12  # never wider than the values' range
     with pytest.raises(ValueError, match="level"):
         bootstrap_ci([1.0, 2.0], level=1.5)
+
+
+# ---- the stratified and clustered tests of issue 22, against hand-computed cases --------------
+def _runs(*strata):
+    """(success, group_a, stratum, cluster) arrays from per-stratum lists of (cluster, group_a,
+    success)."""
+    y, g, s, c = [], [], [], []
+    for k, units in enumerate(strata):
+        for cl, a, ok in units:
+            y.append(ok), g.append(a), s.append(k), c.append(cl)
+    return y, g, s, c
+
+
+def test_cmh_by_hand():
+    from hybridcv.analysis.significance import cmh_test
+
+    # stratum 1: a 8/10, b 4/10; stratum 2: a 6/10, b 3/10 (independent runs)
+    one = [(f"a{i}", 1, i < 8) for i in range(10)] + [(f"b{i}", 0, i < 4) for i in range(10)]
+    two = [(f"c{i}", 1, i < 6) for i in range(10)] + [(f"d{i}", 0, i < 3) for i in range(10)]
+    y, g, s, _ = _runs(one, two)
+    res = cmh_test(y, g, s)
+    # T = (8 - 6) + (6 - 4.5) = 3.5; V = 9600/7600 + 9900/7600; chi2 = (3.5 - 0.5)^2 / V
+    v = 9600 / 7600 + 9900 / 7600
+    assert res.score == pytest.approx(3.5) and res.variance == pytest.approx(v)
+    assert res.statistic == pytest.approx(9 / v) and res.p == pytest.approx(0.06109, abs=1e-4)
+    assert res.odds_ratio == pytest.approx((8 * 6 / 20 + 6 * 7 / 20) / (2 * 4 / 20 + 4 * 3 / 20))
+    assert res.strata == 2 and res.clusters is None
+
+
+def test_clustered_cmh_counts_a_unit_once():
+    """The same six units in two strata: the classic CMH counts them twice (chi2 6.94), the
+    clustered one once (variance over the six units: 6/5 * 6 * 0.5^2 = 1.8)."""
+    from hybridcv.analysis.significance import cmh_test
+
+    units = [(f"h{i}", 1, True) for i in range(3)] + [(f"c{i}", 0, False) for i in range(3)]
+    y, g, s, c = _runs(units, units)
+    classic = cmh_test(y, g, s)
+    assert classic.statistic == pytest.approx(2.5 ** 2 / 0.9)
+    clustered = cmh_test(y, g, s, clusters=c)
+    assert clustered.variance == pytest.approx(1.8) and clustered.clusters == 6
+    assert clustered.statistic == pytest.approx(2.5 ** 2 / 1.8)
+    assert clustered.p == pytest.approx(0.06246, abs=1e-4) and clustered.p > classic.p
+    assert clustered.odds_ratio == float("inf")
+    # never less conservative than the classic test: independent units in one stratum
+    y, g, s, c = _runs(units)
+    assert cmh_test(y, g, s, clusters=c).variance >= cmh_test(y, g, s).variance
+
+
+def test_holm_and_block_means_by_hand():
+    from hybridcv.analysis.significance import block_means, holm
+
+    np.testing.assert_allclose(holm([0.01, 0.04, 0.03, 0.5]), [0.04, 0.09, 0.09, 0.5])
+    adj = holm([0.2, float("nan"), 0.01])
+    assert np.isnan(adj[1]) and adj[0] == pytest.approx(0.2) and adj[2] == pytest.approx(0.02)
+    np.testing.assert_allclose(block_means([0.8, 0.9, 0.7, float("nan")],
+                                           [("s", 0), ("s", 0), ("s", 1), ("s", 2)]),
+                               [0.85, 0.7])

@@ -42,8 +42,10 @@ def table() -> pd.DataFrame:
 
 
 def test_classify_boundaries():
-    got = classify([0.7200001, 0.72, 0.3000001, 0.30, 0.0, 1.0])
-    assert list(got) == ["well", "poor", "poor", "failed", "failed", "well"]
+    # on integer counts out of 300 (issue 22): 0.7200001 is 216/300 stored in float32, not above
+    # 0.72; 217/300 is; 91/300 is poorly trained, 90/300 failed
+    got = classify([0.7200001, 0.72, 217 / 300, 0.3000001, 0.30, 91 / 300, 0.0, 1.0])
+    assert list(got) == ["poor", "poor", "well", "failed", "failed", "poor", "failed", "well"]
 
 
 def test_size_stats_hand_computed(table):

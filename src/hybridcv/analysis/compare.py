@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from hybridcv.analysis.stats import outcome_summary
-from hybridcv.data import FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD
+from hybridcv.outcomes import FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD
 
 
 def _or_none(v: float) -> float | None:

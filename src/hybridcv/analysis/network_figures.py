@@ -18,26 +18,34 @@ __all__ = ["fig2", "networks_ab"]
 
 
 def fig2(groups: Sequence[tuple[str, Sequence[dict]]], out: str | os.PathLike,
-         epoch: int | None = None) -> list[Path]:
+         epoch: int | None = None, untrained_epoch: int | None = None) -> list[Path]:
     """Accuracy curves and untrained / trained activation panels of each group's exemplary run
-    (:func:`~hybridcv.analysis.networks.exemplary_run`); the trained panels show the network
-    after ``epoch`` (a checkpoint; default the last), as the paper's Fig. 2c/d show epoch 195.
+    (:func:`~hybridcv.analysis.networks.exemplary_run`), on the validation set of the run's own
+    split. The panels show the network at the epochs its protocol names
+    (:func:`hybridcv.records.figure_epochs`: the text's untrained network and epoch 195, or the
+    code's checkpoints after 6 and 196 epochs) where the record holds them, else untrained and
+    the last; ``epoch`` / ``untrained_epoch`` choose others (a checkpoint the record holds).
     The first panel (the first group, untrained: Fig. 2a) has the paper's inset."""
     from hybridcv.analysis.training_figures import accuracy_curves, activation_panels
     from hybridcv.data import load_dataset
-    from hybridcv.records import record_at_epoch
+    from hybridcv.records import figure_epochs, record_at_epoch, record_split
     from hybridcv.train.predict import predict_probs
 
-    ds = load_dataset()
     chosen = [(name, runs, dict(exemplary_run(runs))) for name, runs in groups]
     paths = accuracy_curves(chosen, Path(out) / "accuracy_curves")
     panels = []
-    trained = "trained" if epoch is None else f"epoch {epoch}"
-    for which, tag in (("initial_params", "untrained"), ("params", trained)):
+    for row in range(2):
         for name, _, rec in chosen:
-            panels.append((f"{name}, {tag} (seed {rec['seed']})",
-                           predict_probs(record_at_epoch(rec, epoch), ds.x_val, which),
-                           ds.y_val))
+            first, last = figure_epochs(rec)
+            ep = (first if untrained_epoch is None else untrained_epoch) if row == 0 else (
+                last if epoch is None else epoch)
+            tag = ("untrained" if ep == 0 else f"after {ep} epochs" if row == 0
+                   else "trained" if ep == len(rec["metrics"]["val_acc"]) - 1
+                   else f"epoch {ep}")
+            ds = load_dataset(record_split(rec))
+            probs = (predict_probs(rec, ds.x_val, "initial_params") if ep == 0 else
+                     predict_probs(record_at_epoch(rec, ep), ds.x_val, "params"))
+            panels.append((f"{name}, {tag} (seed {rec['seed']})", probs, ds.y_val))
     paths += activation_panels(panels, Path(out) / "activations", ncols=len(chosen))
     return paths
 

@@ -195,13 +195,17 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
     for f in figures.values():
         files += f["paths"]
 
-    judged = ("maximum validation accuracy over the epochs (A14)" if metric == "max_val_acc"
+    judged = ("maximum validation accuracy over epochs 1..N (A14)" if metric == "max_val_acc"
+              else "final validation accuracy" if metric == "final_val_acc"
               else html.escape(metric))
     parts = [f"<h1>{html.escape(title)}</h1>",
              f'<p class="note">{len(df)} runs; each network judged by its {judged}'
-             "; well trained &gt; 0.72 (the linear SVM), failed &le; 0.30 (A12). p-values are "
-             f"two-sided and uncorrected for the number of sizes; * marks p &lt; {P_SIGNIFICANT}."
-             " Confidence intervals: 95 % percentile bootstrap of the well-trained mean.</p>"]
+             "; well trained: more than 216 of 300 validation samples right (above 0.72, the "
+             "linear SVM), failed: 90 or fewer (0.30, A12). p-values are two-sided; the Holm "
+             "columns are adjusted over the sizes of their table, the others are not; * marks "
+             f"p &lt; {P_SIGNIFICANT}. Pooled over cutoffs, a hybrid seed's runs are one unit in "
+             "the CMH and seed-mean tests (they start from the same weights). Confidence "
+             "intervals: 95 % percentile bootstrap of the well-trained mean.</p>"]
     for k, v in (context or {}).items():
         parts.append(f'<p class="note">{html.escape(str(k))}: {html.escape(str(v))}</p>')
     parts += ["<h2>All sizes, per kind</h2>",

@@ -64,16 +64,25 @@ def compare_section(compare: Mapping[str, Any], figures: Sequence[Path] = (),
 
 
 def networks_section(groups: Sequence[tuple[str, Sequence[Mapping[str, Any]]]],
-                     figures: Sequence[Path], epoch: int | None = None) -> Section:
+                     figures: Sequence[Path], epoch: int | None = None,
+                     untrained_epoch: int | None = None) -> Section:
     """Fig. 2 of networks A and B drawn from the study's own records
-    (:func:`hybridcv.analysis.network_figures.fig2`): the runs Fig. 3a marks."""
+    (:func:`hybridcv.analysis.network_figures.fig2`): the runs Fig. 3a marks, at the epochs
+    their protocol names unless ``epoch`` / ``untrained_epoch`` say otherwise."""
+    from hybridcv.analysis.networks import exemplary_run
+    from hybridcv.records import figure_epochs
+
     runs = "; ".join(f"{name}: {len(rs)} runs" for name, rs in groups)
-    at = "the last epoch" if epoch is None else f"epoch {epoch}"
+    first, last = figure_epochs(exemplary_run(groups[0][1])) if groups else (0, None)
+    first = first if untrained_epoch is None else untrained_epoch
+    last = last if epoch is None else epoch
+    at = f"epoch {last}"
+    before = "untrained" if first == 0 else f"after {first} epochs"
     caps = {"accuracy_curves": "Fig. 2e - training (solid) and validation (dashed) accuracy of "
                                "the exemplary run of networks A and B (band: validation mean ± "
                                "sd over their runs).",
             "activations": "Fig. 2a-d - maximum output activation of every validation sample at "
-                           f"its predicted class, untrained (top) and at {at} (bottom), "
+                           f"its predicted class, {before} (top) and at {at} (bottom), "
                            "coloured by the true class; the inset of Fig. 2a: the samples "
                            "predicted as the class holding the largest activation."}
     return Section("networks", "Networks A and B (Fig. 2, from the study's runs)", (),

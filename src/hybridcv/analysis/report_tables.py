@@ -18,7 +18,8 @@ __all__ = ["P_SIGNIFICANT", "compare_display", "enob_distribution_display", "htm
            "matched_display", "noise_display", "overall_display", "p_value", "sizes_display",
            "tests_display"]
 
-#: p-values below this are marked in the tables (no correction for the number of sizes)
+#: p-values below this are marked in the tables (the Holm columns are adjusted over a table's
+#: sizes; the others are not)
 P_SIGNIFICANT = 0.05
 
 
@@ -144,16 +145,33 @@ def tests_display(t: Mapping[str, Any]) -> Any:
              "statistic": "" if _missing(t["welch_t"]) else
              f"t = {num(t['welch_t'], 2)}, df = {num(t['welch_df'], 1)}",
              "p": p_value(t["welch_p"])}
-    return _frame([share, welch], cols)
+    rows = [share, welch]
+    if "clustered_p" in t:  # a hybrid seed's runs at its cutoffs as one unit
+        rows.append({"claim (hybrid vs classical, all sizes)": "share well trained, a seed's "
+                     "cutoffs as one unit", "hybrid": share["hybrid"],
+                     "classical": share["classical"],
+                     "test": "Mantel-Haenszel score, variance over seeds",
+                     "statistic": "", "p": p_value(t["clustered_p"])})
+        rows.append({"claim (hybrid vs classical, all sizes)": "well-trained accuracy, mean "
+                     "per seed", "hybrid": f"{integer(t.get('seeds'))} seeds",
+                     "classical": f"{t['classical_well']} nets",
+                     "test": "Welch t on seed means, two-sided",
+                     "statistic": "" if _missing(t.get("block_welch_t")) else
+                     f"t = {num(t['block_welch_t'], 2)}", "p": p_value(t["block_welch_p"])})
+    return _frame(rows, cols)
 
 
 def matched_display(m: Any) -> Any:
     """:func:`~hybridcv.analysis.stats.compare_matched` (pooled or per cutoff) for the page."""
     per_cutoff = "cutoff" in m.columns
+    pooled = "cmh_p" in m.columns
     cols = ["M", "L", *(["cutoff"] if per_cutoff else []), "hybrid params", "classical params",
             "hybrid runs", "classical runs", "hybrid well trained", "classical well trained",
-            "Fisher p (shares)", "hybrid well-trained mean", "classical well-trained mean",
-            "hybrid ahead", "Welch t (df)", "Welch p (means)"]
+            "Fisher p (shares)", *(["CMH p (by cutoff, over seeds)", "Holm: CMH p"]
+                                   if pooled else []),
+            "hybrid well-trained mean", "classical well-trained mean",
+            "hybrid ahead", "Welch t (df)", "Welch p (means)",
+            *(["seed-mean Welch p", "Holm: seed-mean p"] if pooled else ["Holm: Welch p"])]
     rows = []
     for r in m.to_dict("records"):
         ahead = r.get("hybrid_ahead")
@@ -171,7 +189,12 @@ def matched_display(m: Any) -> Any:
             "hybrid ahead": "" if _missing(ahead) else ("yes" if ahead else "no"),
             "Welch t (df)": ("" if _missing(r.get("welch_t")) else
                              f"{num(r['welch_t'], 2)} ({num(r['welch_df'], 1)})"),
-            "Welch p (means)": p_value(r.get("welch_p"))})
+            "Welch p (means)": p_value(r.get("welch_p")),
+            "CMH p (by cutoff, over seeds)": p_value(r.get("cmh_p")),
+            "Holm: CMH p": p_value(r.get("cmh_p_holm")),
+            "seed-mean Welch p": p_value(r.get("block_welch_p")),
+            "Holm: seed-mean p": p_value(r.get("block_welch_p_holm")),
+            "Holm: Welch p": p_value(r.get("welch_p_holm"))})
     return _frame(rows, cols)
 
 
@@ -179,7 +202,7 @@ def match_display(m: Any) -> Any:
     """:func:`~hybridcv.analysis.stats.match_table`: every classical size against one hybrid."""
     cols = ["classical params", "sizes", "classical runs", "classical well trained",
             "classical well-trained mean", "classical minus hybrid", "reaches the hybrid",
-            "Welch p (means)", "Fisher p (shares)"]
+            "Welch p (means)", "Holm: Welch p", "Fisher p (shares)"]
     rows = []
     for r in m.to_dict("records"):
         reaches = r.get("reaches")
@@ -192,6 +215,7 @@ def match_display(m: Any) -> Any:
                                        f"{r['classical_minus_hybrid']:+.3f}"),
             "reaches the hybrid": "" if _missing(reaches) else ("yes" if reaches else "no"),
             "Welch p (means)": p_value(r.get("welch_p")),
+            "Holm: Welch p": p_value(r.get("welch_p_holm")),
             "Fisher p (shares)": p_value(r.get("fisher_p"))})
     return _frame(rows, cols)
 

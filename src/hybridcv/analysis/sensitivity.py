@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from hybridcv.analysis.significance import fisher_test, welch_test
-from hybridcv.data import WELL_TRAINED_THRESHOLD
+from hybridcv.outcomes import DEFAULT_N_VAL, WELL_TRAINED_THRESHOLD, classify
 
 __all__ = ["PAPER_WELL_TRAINED", "size_key", "sensitivity_rows", "sensitivity_markdown"]
 
@@ -47,9 +47,10 @@ def _label(key: tuple) -> str:
 
 
 def _side(records: Sequence[Mapping[str, Any]], well: float) -> dict[str, Any]:
-    acc = np.array([float(r["max_val_acc"]) for r in records
-                    if r.get("status", "ok") == "ok"], dtype=float)
-    good = acc[acc > well]
+    ok = [r for r in records if r.get("status", "ok") == "ok"]
+    acc = np.array([float(r["max_val_acc"]) for r in ok], dtype=float)
+    n_val = [r.get("n_val", DEFAULT_N_VAL) for r in ok] or DEFAULT_N_VAL
+    good = acc[classify(acc, n_val, well) == "well"]
     return {"runs": int(acc.size), "well": int(good.size), "acc": good,
             "mean": float(good.mean()) if good.size else math.nan,
             "sd": float(good.std(ddof=1)) if good.size > 1 else math.nan}

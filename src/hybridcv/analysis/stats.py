@@ -1,11 +1,13 @@
 """Training-outcome statistics over a table of runs (docs/method.md §9, A12, A14).
 
-Each network is judged by its **maximum validation accuracy over the epochs** (the statistic of the
-paper's Fig. 3 violins, A14; pass ``metric="final_val_acc"`` for the final one):
+Each network is judged by its **maximum validation accuracy over epochs 1..N** (the statistic of
+the paper's Fig. 3 violins, A14; the untrained network is not a result; pass
+``metric="final_val_acc"`` for the final one), classified on its integer count of correct
+predictions ``k`` out of ``n`` validation samples (:mod:`hybridcv.outcomes`):
 
-* well trained:    ``acc > 0.72``            (the linear-SVM threshold, §7, A15)
-* poorly trained:  ``0.30 < acc <= 0.72``
-* failed:          ``acc <= 0.30``           (A12; chance is 0.25)
+* well trained:    ``k > 216`` of 300        (above 0.72, the linear-SVM threshold, §7, A15)
+* poorly trained:  ``90 < k <= 216``
+* failed:          ``k <= 90``               (0.30, A12; chance is 75)
 * diverged:        no accuracy at all: training met a non-finite loss or parameter (the record's
                    status ``diverged``, its accuracy ``null``/NaN); counted apart, never as
                    failed, and in the shares' denominator (every run counts)
@@ -19,7 +21,12 @@ NaN when there are none.
 
 Comparisons (:func:`compare_matched`, :func:`kind_tests`) carry Welch's t-test on the
 well-trained accuracies and Fisher's exact test on the well-trained shares
-(:mod:`hybridcv.analysis.significance` states their assumptions).
+(:mod:`hybridcv.analysis.significance` states their assumptions). Where a comparison pools a
+hybrid size's cutoffs, its runs are not independent: a seed starts from the same weights at
+every cutoff. Those comparisons also carry the tests that respect it (:func:`pooled_tests`):
+the Cochran-Mantel-Haenszel test stratified by cutoff with its variance taken over seeds, for
+the shares, and Welch's test on each seed's mean over its cutoffs, for the means; and Holm's
+adjustment over the sizes of a table (``*_holm``), for a claim about many sizes at once.
 
 Pooling: the paper's x axis is the parameter count, and its violins pool a size's cutoffs (the
 120-parameter violin is coloured by cutoff). ``size_stats(table, by=POOLED)`` is that table;
@@ -34,12 +41,21 @@ from typing import Any
 
 import numpy as np
 
-from hybridcv.analysis.significance import bootstrap_ci, fisher_test, welch_test
-from hybridcv.data import FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD
+from hybridcv.analysis.significance import (
+    block_means,
+    bootstrap_ci,
+    cmh_test,
+    fisher_test,
+    holm,
+    welch_test,
+)
+from hybridcv.outcomes import DEFAULT_N_VAL, FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD
+from hybridcv.outcomes import classify as _classify
 
 __all__ = [
     "PER_CUTOFF",
     "POOLED",
+    "pooled_tests",
     "match_table",
     "STATS_COLUMNS",
     "classify",
@@ -62,21 +78,22 @@ PER_CUTOFF = ("kind", "n_params", "cutoff")
 
 
 def classify(acc: Any, well: float = WELL_TRAINED_THRESHOLD,
-             failed: float = FAILED_THRESHOLD) -> np.ndarray:
-    """``"well"`` / ``"poor"`` / ``"failed"`` for each accuracy, ``"diverged"`` where it is
-    missing (NaN or None: a diverged run); array of str."""
-    a = np.asarray([np.nan if v is None else v for v in np.ravel(acc)], dtype=float)
-    return np.where(np.isnan(a), "diverged",
-                    np.where(a > well, "well", np.where(a > failed, "poor", "failed")))
+             failed: float = FAILED_THRESHOLD, n_val: Any = DEFAULT_N_VAL) -> np.ndarray:
+    """``"well"`` / ``"poor"`` / ``"failed"`` for each accuracy on integer counts out of
+    ``n_val`` (:func:`hybridcv.outcomes.classify`), ``"diverged"`` where it is missing (NaN or
+    None: a diverged run); array of str."""
+    return _classify(acc, n_val, well, failed)
 
 
 def outcome_summary(acc: np.ndarray, well: float = WELL_TRAINED_THRESHOLD,
-                    failed: float = FAILED_THRESHOLD) -> dict[str, Any]:
+                    failed: float = FAILED_THRESHOLD, n_val: Any = DEFAULT_N_VAL
+                    ) -> dict[str, Any]:
     """Runs, the counts and shares of well / poorly trained / failed / diverged networks, and
     the mean, sample SD (``ddof=1``) and 95 % bootstrap interval of the mean of the well-trained
-    accuracies (NaN where undefined). A missing accuracy (NaN, None) is a diverged run."""
+    accuracies (NaN where undefined). A missing accuracy (NaN, None) is a diverged run; the
+    classes come from integer counts out of ``n_val`` (one for all runs, or one per run)."""
     acc = np.asarray([np.nan if v is None else v for v in np.ravel(acc)], dtype=float)
-    cls = classify(acc, well, failed)
+    cls = classify(acc, well, failed, n_val)
     n = len(acc)
     good = acc[cls == "well"]
     lo, hi = bootstrap_ci(good) if len(good) > 1 else (float("nan"), float("nan"))
@@ -95,6 +112,14 @@ def outcome_summary(acc: np.ndarray, well: float = WELL_TRAINED_THRESHOLD,
         "diverged": int((cls == "diverged").sum()),
         "share_diverged": float((cls == "diverged").mean()) if n else float("nan"),
     }
+
+
+def n_val_of(df: Any) -> Any:
+    """The validation-set size of each row of a run table (its ``n_val`` column; 300, the paper's
+    split, for a table without one)."""
+    if "n_val" in getattr(df, "columns", ()):
+        return df["n_val"].to_numpy(dtype=float)
+    return DEFAULT_N_VAL
 
 
 def _size_label(modes: int, layers: int) -> str:
@@ -122,7 +147,7 @@ def size_stats(table: Any, metric: str = "max_val_acc", by: Sequence[str] = ("ki
             pairs = sorted({(int(m), int(l)) for m, l in zip(g["modes"], g["layers"],
                                                              strict=True)})
             row["sizes"] = " ".join(_size_label(m, l) for m, l in pairs)
-        row.update(outcome_summary(g[metric].to_numpy(dtype=float), well, failed))
+        row.update(outcome_summary(g[metric].to_numpy(dtype=float), well, failed, n_val_of(g)))
         rows.append(row)
     cols = [c for c in STATS_COLUMNS if c not in ("kind", "n_params")]
     out = pd.DataFrame(rows, columns=[*by, *[c for c in cols if c not in by]])
@@ -145,13 +170,55 @@ def overall_stats(table: Any, metric: str = "max_val_acc",
         g = df[df["kind"] == kind]
         if len(g):
             rows.append({"kind": kind, **outcome_summary(g[metric].to_numpy(dtype=float), well,
-                                                  failed)})
+                                                         failed, n_val_of(g))})
     return pd.DataFrame(rows)
 
 
-def _tests(h: np.ndarray, c: np.ndarray, well: float) -> dict[str, Any]:
-    """Welch on the well-trained accuracies and Fisher on the well-trained shares of two sets."""
-    hw, cw = h[h > well], c[c > well]
+def _seed_block(df: Any) -> list[tuple]:
+    """The unit of independence of each run: (kind, modes, layers, seed) -- a hybrid seed's
+    runs at its cutoffs are one block."""
+    return list(zip(df["kind"], df["modes"], df["layers"], df["seed"], strict=True))
+
+
+def pooled_tests(h: Any, c: Any, metric: str = "max_val_acc",
+                 well: float = WELL_TRAINED_THRESHOLD) -> dict[str, Any]:
+    """Hybrid runs ``h`` against classical runs ``c`` (run-table rows), respecting that a
+    hybrid seed's runs at several cutoffs are one unit:
+
+    * ``cmh_*``: the well-trained shares by the Cochran-Mantel-Haenszel test stratified by the
+      hybrid's cutoff (each stratum: that cutoff's hybrids against all of ``c``), its variance
+      over seed blocks (:func:`~hybridcv.analysis.significance.cmh_test`); the odds ratio is
+      Mantel-Haenszel's;
+    * ``block_welch_*``: Welch's test of the mean of each hybrid seed's well-trained accuracies
+      (over its cutoffs) against the classical well-trained accuracies; ``seeds`` counts the
+      hybrid blocks with a well-trained run."""
+    import pandas as pd
+
+    rows, strata = [], []
+    for cutoff, g in h.groupby("cutoff", sort=True, dropna=False):
+        rows += [g, c]
+        strata += [cutoff] * (len(g) + len(c))
+    both = pd.concat(rows, ignore_index=True) if rows else h
+    acc = both[metric].to_numpy(float)
+    ok = np.isfinite(acc)
+    success = classify(acc, well, n_val=n_val_of(both)) == "well"
+    res = cmh_test(success[ok], (both["kind"] == "hybrid").to_numpy()[ok],
+                   np.asarray(strata, dtype=object)[ok],
+                   clusters=[b for b, keep in zip(_seed_block(both), ok, strict=True) if keep])
+    hw = classify(h[metric].to_numpy(float), well, n_val=n_val_of(h)) == "well"
+    cw = classify(c[metric].to_numpy(float), well, n_val=n_val_of(c)) == "well"
+    hb = block_means(h[metric].to_numpy(float)[hw], [b for b, w in zip(_seed_block(h), hw,
+                                                                       strict=True) if w])
+    wt = welch_test(hb, c[metric].to_numpy(float)[cw])
+    return {"cmh_odds_ratio": res.odds_ratio, "cmh_p": res.p, "cmh_strata": res.strata,
+            "block_welch_t": wt.t, "block_welch_p": wt.p, "seeds": len(hb)}
+
+
+def _tests(h: np.ndarray, c: np.ndarray, well: float, n_h: Any = DEFAULT_N_VAL,
+           n_c: Any = DEFAULT_N_VAL) -> dict[str, Any]:
+    """Welch on the well-trained accuracies and Fisher on the well-trained shares of two sets
+    (well trained on integer counts out of ``n_h`` / ``n_c``)."""
+    hw, cw = h[classify(h, well, n_val=n_h) == "well"], c[classify(c, well, n_val=n_c) == "well"]
     wt = welch_test(hw, cw)
     fe = fisher_test(len(hw), len(h), len(cw), len(c))
     return {"welch_t": wt.t, "welch_df": wt.df, "welch_p": wt.p,
@@ -184,10 +251,10 @@ def compare_matched(table: Any, metric: str = "max_val_acc",
         else:
             parts = [(None, h_all)]
         ca = c[metric].to_numpy(float)
-        cs = outcome_summary(ca, well, FAILED_THRESHOLD)
+        cs = outcome_summary(ca, well, FAILED_THRESHOLD, n_val_of(c))
         for cutoff, h in parts:
             ha = h[metric].to_numpy(float)
-            hs = outcome_summary(ha, well, FAILED_THRESHOLD)
+            hs = outcome_summary(ha, well, FAILED_THRESHOLD, n_val_of(h))
             row: dict[str, Any] = {"modes": int(m), "layers": int(l)}
             if per_cutoff:
                 row["cutoff"] = cutoff
@@ -200,9 +267,21 @@ def compare_matched(table: Any, metric: str = "max_val_acc",
                 "classical_share": cs["share_well_trained"],
                 "hybrid_ahead": (None if np.isnan(hs["mean_well"]) or np.isnan(cs["mean_well"])
                                  else bool(hs["mean_well"] > cs["mean_well"])),
-                **_tests(ha, ca, well)})
+                **_tests(ha, ca, well, n_val_of(h), n_val_of(c))})
+            if not per_cutoff:
+                row.update(pooled_tests(h, c, metric, well))
             rows.append(row)
-    return pd.DataFrame(rows)
+    out = pd.DataFrame(rows)
+    return _with_holm(out, ("welch_p", "fisher_p") + (() if per_cutoff
+                                                      else ("cmh_p", "block_welch_p")))
+
+
+def _with_holm(df: Any, columns: Sequence[str]) -> Any:
+    """``df`` with ``<col>_holm``: Holm's adjustment of each p-value column over its rows."""
+    for col in columns:
+        if col in df.columns:
+            df[f"{col}_holm"] = holm(df[col].to_numpy(float))
+    return df
 
 
 def match_table(table: Any, hybrid_params: int = 120, cutoff: int | None = None,
@@ -224,11 +303,11 @@ def match_table(table: Any, hybrid_params: int = 120, cutoff: int | None = None,
     if not len(h):
         return pd.DataFrame()
     ha = h[metric].to_numpy(float)
-    hs = outcome_summary(ha, well, FAILED_THRESHOLD)
+    hs = outcome_summary(ha, well, FAILED_THRESHOLD, n_val_of(h))
     rows = []
     for n, c in df[df["kind"] == "classical"].groupby("n_params", sort=True):
         ca = c[metric].to_numpy(float)
-        cs = outcome_summary(ca, well, FAILED_THRESHOLD)
+        cs = outcome_summary(ca, well, FAILED_THRESHOLD, n_val_of(c))
         diff = cs["mean_well"] - hs["mean_well"]
         rows.append({"classical_params": int(n),
                      "sizes": " ".join(sorted({_size_label(int(m), int(l)) for m, l in
@@ -238,8 +317,8 @@ def match_table(table: Any, hybrid_params: int = 120, cutoff: int | None = None,
                      "hybrid_share": hs["share_well_trained"], "hybrid_mean": hs["mean_well"],
                      "classical_minus_hybrid": diff,
                      "reaches": None if np.isnan(diff) else bool(diff >= 0),
-                     **{k: v for k, v in _tests(ca, ha, well).items()}})
-    return pd.DataFrame(rows)
+                     **_tests(ca, ha, well, n_val_of(c), n_val_of(h))})
+    return _with_holm(pd.DataFrame(rows), ("welch_p", "fisher_p"))
 
 
 def kind_tests(table: Any, metric: str = "max_val_acc",
@@ -250,15 +329,25 @@ def kind_tests(table: Any, metric: str = "max_val_acc",
     import pandas as pd
 
     df = pd.DataFrame(table) if not isinstance(table, pd.DataFrame) else table
-    h = df.loc[df["kind"] == "hybrid", metric].to_numpy(float)
-    c = df.loc[df["kind"] == "classical", metric].to_numpy(float)
+    hd, cd = df[df["kind"] == "hybrid"], df[df["kind"] == "classical"]
+    h, c = hd[metric].to_numpy(float), cd[metric].to_numpy(float)
+    hw = classify(h, well, n_val=n_val_of(hd)) == "well"
+    cw = classify(c, well, n_val=n_val_of(cd)) == "well"
     out: dict[str, Any] = {"hybrid_runs": len(h), "classical_runs": len(c),
-                           "hybrid_well": int((h > well).sum()),
-                           "classical_well": int((c > well).sum()),
-                           "hybrid_share": float((h > well).mean()) if len(h) else float("nan"),
-                           "classical_share": (float((c > well).mean()) if len(c)
-                                               else float("nan"))}
-    out.update(_tests(h, c, well))
+                           "hybrid_well": int(hw.sum()), "classical_well": int(cw.sum()),
+                           "hybrid_share": float(hw.mean()) if len(h) else float("nan"),
+                           "classical_share": float(cw.mean()) if len(c) else float("nan")}
+    out.update(_tests(h, c, well, n_val_of(hd), n_val_of(cd)))
+    # the same question with a hybrid seed's cutoffs as one unit: one stratum, seed clusters
+    acc = np.concatenate([h, c])
+    ok = np.isfinite(acc)
+    res = cmh_test(np.concatenate([hw, cw])[ok], np.r_[np.ones(len(h)), np.zeros(len(c))][ok],
+                   np.zeros(len(acc))[ok],
+                   clusters=[b for b, keep in zip(_seed_block(hd) + _seed_block(cd), ok,
+                                                  strict=True) if keep])
+    hb = block_means(h[hw], [b for b, w in zip(_seed_block(hd), hw, strict=True) if w])
+    out.update({"clustered_p": res.p, "block_welch_t": welch_test(hb, c[cw]).t,
+                "block_welch_p": welch_test(hb, c[cw]).p, "seeds": len(hb)})
     return out
 
 

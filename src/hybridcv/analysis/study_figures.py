@@ -32,7 +32,7 @@ import numpy as np
 from hybridcv.analysis.networks import NETWORK_A as NET_A
 from hybridcv.analysis.networks import NETWORK_B as NET_B
 from hybridcv.analysis.networks import exemplary_run, network_runs
-from hybridcv.analysis.stats import size_stats
+from hybridcv.analysis.stats import n_val_of, size_stats
 from hybridcv.analysis.style import (
     BAND_COLORS,
     CUTOFF_CMAP,
@@ -40,8 +40,8 @@ from hybridcv.analysis.style import (
     NETWORK_MARK,
     save_figure,
 )
-from hybridcv.data import FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD
 from hybridcv.models.counting import count_parameters, hybrid_layer_counts
+from hybridcv.outcomes import FAILED_THRESHOLD, WELL_TRAINED_THRESHOLD, well_trained
 
 __all__ = ["COLORS", "all_figures", "fig1d", "fig3a", "fig3b", "fig3c", "size_slots"]
 
@@ -187,7 +187,7 @@ def fig3a(table: Any, out_dir: str | os.PathLike, metric: str = "max_val_acc",
                                label=f"hybrid run, cutoff {c}")
         else:
             ax.scatter(x, acc, s=10, color=COLORS[kind], zorder=3, label=f"{kind} run")
-        good = acc[acc > WELL_TRAINED_THRESHOLD]
+        good = acc[well_trained(acc, n_val_of(g), WELL_TRAINED_THRESHOLD)]
         if len(good):
             sd = good.std(ddof=1) if len(good) > 1 else 0.0
             ax.errorbar([pos + 0.42], [good.mean()], yerr=[sd], fmt="o", color="k", ms=4,

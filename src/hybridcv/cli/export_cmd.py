@@ -130,7 +130,8 @@ def _import(args: argparse.Namespace) -> int:
 
     net = load_exported(args.folder)
     rdt = real_dtype(net.spec)
-    ds = load_dataset()
+    split = net.manifest.get("data_split", "integer")  # the run's own data (issue 22)
+    ds = load_dataset(split if split in ("integer", "onehot") else "integer")
     probs = net.predict(ds.x_val)
     summary = {"folder": str(args.folder), "format": net.manifest["format"],
                "run_id": net.manifest.get("run_id"), "spec": net.spec.to_dict(),

@@ -24,6 +24,7 @@ from hybridcv.cli.common import (
     note,
     progress_of,
 )
+from hybridcv.outcomes import NEAR_IDEAL_FRACTION, WELL_TRAINED_THRESHOLD
 
 NAME = "noise"
 #: kept in step with :data:`hybridcv.noise.select.SELECTIONS` / ``RANK_KEYS`` (the parser is
@@ -198,10 +199,12 @@ def run(args: argparse.Namespace) -> int:
     import jax
 
     from hybridcv.noise.select import curve_of
+    from hybridcv.records import records_split
     from hybridcv.sweep.progress import ProgressBar
     from hybridcv.train.run import paper_data
 
-    data = paper_data()
+    data = paper_data(split=records_split([r for rs in by_kind.values() for r in rs],
+                                          str(args.folder)))
     key = jax.random.PRNGKey(args.seed)
     curves, entries = {"4a": [], "4b": []}, []
     bar = ProgressBar(len(jobs), 0, progress_of(args), desc="noise", unit="curve")
@@ -249,7 +252,7 @@ def _write_outputs(args: argparse.Namespace, out_dir: Path, bits: Any,
         "settings": {"bits": [float(b) for b in bits], "draws": args.draws,
                      "other_bits": args.other_bits, "seed": args.seed,
                      "common_noise": not args.independent_draws, "rank_by": args.rank_by,
-                     "near_ideal_fraction": 0.9},
+                     "near_ideal_fraction": NEAR_IDEAL_FRACTION},
         "curves": entries,
     }
     from hybridcv.io import json_safe
@@ -289,21 +292,24 @@ def _run_distribution(args: argparse.Namespace, bits: Any) -> int:
         if w:
             good[kind] = w
         note(args, f"hybridcv noise: {kind}: {len(w)} of {len(recs)} networks well trained "
-                   "(max validation accuracy > 0.72)")
+                   f"(max validation accuracy > {WELL_TRAINED_THRESHOLD})")
     if not good:
-        raise ValueError("no well-trained network (max validation accuracy > 0.72) to evaluate")
+        raise ValueError(f"no well-trained network (max validation accuracy > "
+                         f"{WELL_TRAINED_THRESHOLD}) to evaluate")
     jobs = distribution_jobs(good, per_gate=args.per_gate)
     out_dir = ensure_writable_dir(args.output or default_output(args.folder))
     seeds = list(range(args.noise_seeds))
 
     from hybridcv.noise.distribution import near_ideal_distribution
+    from hybridcv.records import records_split
     from hybridcv.sweep.progress import ProgressBar
     from hybridcv.train.run import paper_data
 
     bar = ProgressBar(len(jobs) * len(seeds), 0, progress_of(args), desc="noise",
                       unit="curve")
     try:
-        rows = near_ideal_distribution(jobs, paper_data(), bits, args.draws, seeds,
+        split = records_split([r for rs in good.values() for r in rs], str(args.folder))
+        rows = near_ideal_distribution(jobs, paper_data(split=split), bits, args.draws, seeds,
                                        args.other_bits, common_noise=not args.independent_draws,
                                        bits_chunk=args.bits_chunk or "auto",
                                        on_done=lambda row: bar.done(
@@ -318,8 +324,9 @@ def _run_distribution(args: argparse.Namespace, bits: Any) -> int:
     _write_csv(out_dir / DISTRIBUTION_CSV, rows)
     settings = {"bits": [float(b) for b in bits], "draws": args.draws,
                 "noise_seeds": len(seeds), "other_bits": args.other_bits,
-                "common_noise": not args.independent_draws, "near_ideal_fraction": 0.9,
-                "well_trained_threshold": 0.72}
+                "common_noise": not args.independent_draws,
+                "near_ideal_fraction": NEAR_IDEAL_FRACTION,
+                "well_trained_threshold": WELL_TRAINED_THRESHOLD}
     from hybridcv.io import write_json_atomic
 
     write_json_atomic(out_dir / DISTRIBUTION_JSON,

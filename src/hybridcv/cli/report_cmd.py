@@ -61,8 +61,10 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
                                              "records')")
     add_output_arg(p, "report folder (default DIR/report; for a bundle NAME.jsonl.gz, "
                       "./NAME-report)", metavar="OUT")
-    p.add_argument("--metric", choices=("max_val_acc", "final_val_acc"), default="max_val_acc",
-                   help="the accuracy judged per run (default: max over epochs, as the paper)")
+    p.add_argument("--metric", choices=("max_val_acc", "final_val_acc"), default=None,
+                   help="the accuracy judged per run (default: the statistic of the runs' "
+                        "protocol; both packaged protocols: the maximum over epochs 1..N, as "
+                        "the paper's Fig. 3)")
     p.add_argument("--title", help="report title (default: from the study's name)")
     p.add_argument("--noise", metavar="NOISE_DIR", action="append", default=None,
                    help="a folder written by 'hybridcv noise' to include (repeatable; default: "
@@ -132,45 +134,59 @@ def _sections(base: Path, args: argparse.Namespace) -> list[Any]:
     return out
 
 
-def _networks(base: Path, out: Path, epoch: int | None) -> list[Any]:
+def _networks(records: list[dict], out: Path, epoch: int | None) -> list[Any]:
     """Fig. 2 of networks A and B from the runs, as a report section (none without both)."""
     from hybridcv.analysis.network_figures import fig2, networks_ab
     from hybridcv.analysis.report_sections import networks_section
-    from hybridcv.records import load_records
 
-    groups = networks_ab(load_records(base))
+    groups = networks_ab(records)
     if not groups:
         return []
     paths = fig2(groups, out, epoch)
     return [networks_section(groups, [p for p in paths if p.suffix == ".png"], epoch)]
 
 
-def _data_provenance(base: Path) -> dict[str, Any]:
+def _data_provenance(base: Path, head: dict[str, Any] | None, records: list[dict]
+                     ) -> dict[str, Any]:
     """The runs' provenance: a bundle's header, or the first record's device and versions."""
-    from hybridcv.records import is_bundle, iter_records, read_bundle
-
-    if is_bundle(base):
-        head = read_bundle(base)[0]
+    if head is not None:
         return {k: head.get(k) for k in ("command", "source", "created", "machine", "versions")}
-    for rec in iter_records(base):
+    for rec in records[:1]:
         return {"source": str(base), "device": rec.get("device"),
                 "versions": rec.get("versions") or {}}
     return {}
+
+
+def report_metric(records: list[dict], metric: str | None) -> str:
+    """The run statistic a report judges: ``metric`` when given, else the one the records'
+    protocol names (``max`` -> ``max_val_acc``, ``final`` -> ``final_val_acc``; ``max`` when
+    they name several)."""
+    if metric is not None:
+        return metric
+    named = {(r.get("protocol") or {}).get("statistic", "max") for r in records}
+    return "final_val_acc" if named == {"final"} else "max_val_acc"
 
 
 def run(args: argparse.Namespace) -> int:
     """Execute ``hybridcv report``; returns the exit code."""
     from hybridcv.analysis.report import write_report
     from hybridcv.analysis.report_sections import report_provenance
-    from hybridcv.records import BUNDLE_SUFFIX, is_bundle, read_bundle
-    from hybridcv.sweep.results import collect_table, study_status
+    from hybridcv.records import BUNDLE_SUFFIX, is_bundle, load_records, read_bundle
+    from hybridcv.sweep.results import records_table, study_status
 
     base = Path(args.dir)
-    table = collect_table(base)
+    head = None
+    if is_bundle(base):  # read once: header and records
+        head, records = read_bundle(base)
+        if not records:
+            raise ValueError(f"{str(base)!r} holds no run records")
+    else:
+        records = load_records(base)
+    table = records_table(records)
+    metric = report_metric(records, args.metric)
     context: dict[str, Any] = {"folder": str(base)}
     name = base.resolve().name
-    if is_bundle(base):
-        head = read_bundle(base)[0]
+    if head is not None:
         name = head.get("manifest", {}).get("study", {}).get("name", name)
         context["status"] = (f"{head['n_records']} records from {head.get('source', '?')}, "
                              f"collected {head.get('created', '?')}")
@@ -190,11 +206,13 @@ def run(args: argparse.Namespace) -> int:
         out = base / "report"
     sections = _sections(base, args)
     if not args.no_fig2 and not any(sec.key == "compare" for sec in sections):
-        sections[:0] = _networks(base, out, args.epoch)
+        sections[:0] = _networks(records, out, args.epoch)
+    protocols = sorted({str((r.get("protocol") or {}).get("name")) for r in records})
+    context["protocol"] = ", ".join(protocols)
     res = write_report(table, out, title=args.title or f"hybridcv study {name!r}",
-                       metric=args.metric, context=context, sections=sections,
+                       metric=metric, context=context, sections=sections,
                        provenance=report_provenance(getattr(args, "command_line", None)),
-                       data_provenance=_data_provenance(base))
+                       data_provenance=_data_provenance(base, head, records))
     from hybridcv.analysis.stats import stats_markdown
 
     extra = f"; included: {', '.join(res['sections'])}" if res["sections"] else ""

@@ -67,8 +67,9 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--extent must be in [0.5, 50], got {args.extent}")
     record = selected_hybrid(args)
     from hybridcv.data import load_dataset
+    from hybridcv.records import record_split
 
-    data = load_dataset()
+    data = load_dataset(record_split(record))  # the run's own validation set
     if not 0 <= args.sample < len(data.x_val):
         raise ValueError(f"--sample must be in 0..{len(data.x_val) - 1}, got {args.sample}")
     net = record_network(record, "initial_params" if args.initial else "params")

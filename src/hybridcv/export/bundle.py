@@ -40,7 +40,7 @@ from hybridcv.models.hybrid import encode, encoding_scale
 from hybridcv.models.network import forward
 from hybridcv.models.spec import HybridSpec, spec_from_dict
 from hybridcv.models.vocab import CV_NAMES, ENC_KEYS
-from hybridcv.records import real_dtype_of, records_or_file, select_hybrid
+from hybridcv.records import real_dtype_of, record_split, records_or_file, select_hybrid
 from hybridcv.records import record_network as network_of_record
 from hybridcv.train.options import RunOptions
 
@@ -219,13 +219,14 @@ def export_record(record: Mapping[str, Any], fmt: str, out: str | os.PathLike, *
 
         if split not in SPLITS:
             raise ValueError(f"split {split!r} not in {list(SPLITS)}")
-        ds = load_dataset()
+        ds = load_dataset(record_split(record))  # the data the run was trained on
         xs, ys = (ds.x_val, ds.y_val) if split == "val" else (ds.x_train, ds.y_train)
         if isinstance(sample, bool) or not 0 <= sample < len(xs):
             raise ValueError(f"sample {sample!r} out of range; the {split} split has samples "
                              f"0..{len(xs) - 1}")
         smp = {"x": xs[sample], "index": int(sample), "split": split, "label": int(ys[sample])}
     meta = {"run_id": record.get("run_id"), "seed": record.get("seed"), "params": which,
+            "data_split": record_split(record),
             **({"epoch": record["epoch"]} if "epoch" in record else {})}
     options = RunOptions.from_record(record.get("options")).to_record()
     if options:  # the exported circuit is the ideal one; the run's options are recorded beside it

@@ -47,13 +47,13 @@ from hybridcv.models.spec import HybridSpec, Spec
 from hybridcv.noise.enob import NOISELESS_BITS, check_bits
 from hybridcv.noise.groups import check_group, group_mask, masked_sigma_tree
 from hybridcv.noise.perturb import perturb
+from hybridcv.outcomes import NEAR_IDEAL_FRACTION
 from hybridcv.train.options import RunOptions
 
 DEFAULT_BITS_MIN = 0.5
 DEFAULT_BITS_MAX = 10.0
 DEFAULT_BITS_STEP = 0.5
 DEFAULT_DRAWS = 10
-NEAR_IDEAL_FRACTION = 0.9
 SPLITS = ("val", "train")
 
 

@@ -22,11 +22,12 @@ from typing import Any
 import jax
 import numpy as np
 
-from hybridcv.data import WELL_TRAINED_THRESHOLD
 from hybridcv.models.vocab import GATE_GROUPS, GROUPS
 from hybridcv.noise.curves import robustness_curve
 from hybridcv.noise.enob import NOISELESS_BITS
 from hybridcv.noise.groups import check_group
+from hybridcv.outcomes import DEFAULT_N_VAL, WELL_TRAINED_THRESHOLD
+from hybridcv.outcomes import well_trained as _well
 from hybridcv.records import record_network
 
 __all__ = ["DEFAULT_NOISE_SEEDS", "distribution_jobs", "near_ideal_distribution",
@@ -37,8 +38,12 @@ DEFAULT_NOISE_SEEDS = 3
 
 def well_trained(records: Sequence[dict], metric: str = "max_val_acc",
                  threshold: float = WELL_TRAINED_THRESHOLD) -> list[dict]:
-    """The records whose ``metric`` is above ``threshold`` (the well-trained networks)."""
-    return [r for r in records if float(r.get(metric, float("nan"))) > threshold]
+    """The records whose ``metric`` is above ``threshold`` on integer counts of correct
+    predictions (:func:`hybridcv.outcomes.well_trained`: the well-trained networks)."""
+    acc = [r.get(metric) for r in records]
+    mask = _well([np.nan if a is None else a for a in acc],
+                 [r.get("n_val", DEFAULT_N_VAL) for r in records], threshold)
+    return [r for r, ok in zip(records, mask, strict=True) if ok]
 
 
 def distribution_jobs(by_kind: dict[str, list[dict]], per_gate: bool = False

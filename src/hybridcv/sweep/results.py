@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.io import read_json
+from hybridcv.outcomes import DEFAULT_N_VAL
 from hybridcv.records import (
     DAMAGED_DIR,
     RUNS_DIR,
@@ -31,14 +32,14 @@ from hybridcv.sweep.executors import MANIFEST, read_manifest
 from hybridcv.sweep.study import Study
 from hybridcv.sweep.worker import ERRORS_DIR, error_path
 
-__all__ = ["TABLE_COLUMNS", "SizeStatus", "StudyStatus", "collect_table", "study_status",
-           "write_table"]
+__all__ = ["TABLE_COLUMNS", "SizeStatus", "StudyStatus", "collect_table", "records_table",
+           "study_status", "write_table"]
 
 #: Columns of the run table, in order.
 TABLE_COLUMNS = (
     "kind", "modes", "layers", "cutoff", "n_params", "seed", "max_val_acc", "final_val_acc",
     "final_train_acc", "argmax_val_epoch", "min_trace", "a_max", "epochs", "wall_time_s",
-    "ensemble_size", "device", "run_id", "status",
+    "ensemble_size", "device", "run_id", "status", "n_val", "protocol", "kernel",
 )
 
 
@@ -214,7 +215,8 @@ def _row(rec: dict[str, Any]) -> dict[str, Any]:
         "a_max": rec.get("a_max"), "epochs": train.get("epochs"),
         "wall_time_s": rec.get("wall_time_s"), "ensemble_size": rec.get("ensemble_size"),
         "device": readable_device(rec.get("device")), "run_id": rec["run_id"],
-        "status": record_status(rec),
+        "status": record_status(rec), "n_val": rec.get("n_val", DEFAULT_N_VAL),
+        "protocol": (rec.get("protocol") or {}).get("name"), "kernel": rec.get("kernel"),
     }
 
 
@@ -222,16 +224,24 @@ def collect_table(study_dir: str | os.PathLike) -> Any:
     """Every record of ``study_dir`` (a study folder or a records bundle) as a pandas DataFrame, a
     row per run (:data:`TABLE_COLUMNS`), sorted by kind, modes, layers, cutoff, seed.
     ``ValueError`` if there is no record."""
-    import pandas as pd
 
     base = Path(study_dir)
     if not (base.is_dir() or (is_bundle(base) and base.is_file())):
         raise FileNotFoundError(f"no such study folder or records bundle: {str(base)!r}")
-    rows = [_row(r) for r in iter_records(base)]
-    if not rows:
+    records = list(iter_records(base))
+    if not records:
         raise ValueError(f"{str(base)!r} holds no run records yet ({RUNS_DIR}/*.json)")
+    return records_table(records)
+
+
+def records_table(records: list[dict[str, Any]]) -> Any:
+    """The run table (:data:`TABLE_COLUMNS`, sorted as :func:`collect_table` sorts it) of
+    records already read."""
+    import pandas as pd
+
+    rows = [_row(r) for r in records]
     df = pd.DataFrame(rows, columns=list(TABLE_COLUMNS))
-    for col in ("modes", "layers", "n_params", "seed", "epochs", "ensemble_size"):
+    for col in ("modes", "layers", "n_params", "seed", "epochs", "ensemble_size", "n_val"):
         df[col] = df[col].astype("int64")
     # a diverged run has no accuracy: missing values (empty in CSV), beside status "diverged"
     df["argmax_val_epoch"] = df["argmax_val_epoch"].astype("Int64")
