@@ -151,3 +151,49 @@ def test_import_of_a_broken_manifest_is_one_line(tmp_path, capsys, manifest):
     (out / "manifest.json").write_text(manifest)
     assert main(["import", str(out)]) == 2
     assert "manifest" in _errors(capsys)
+
+
+# ---- only regular files are read: a FIFO or a device never blocks a reader (HG4) ---------------
+def _with_alarm(fn, seconds: int = 20):
+    import signal
+
+    def hang(*_):
+        raise TimeoutError("the reader blocked")
+
+    old = signal.signal(signal.SIGALRM, hang)
+    signal.alarm(seconds)
+    try:
+        return fn()
+    finally:
+        signal.alarm(0)
+        signal.signal(signal.SIGALRM, old)
+
+
+@pytest.mark.parametrize("kind", ["fifo", "dev-zero"])
+def test_a_record_that_is_a_fifo_or_a_device_is_named_not_read(tmp_path, capsys, kind):
+    runs = tmp_path / "study" / "runs"
+    runs.mkdir(parents=True)
+    target = runs / HYBRID_V1.name
+    if kind == "fifo":
+        os.mkfifo(target)
+    else:
+        target.symlink_to("/dev/zero")
+    with pytest.raises(ValueError, match="not a regular file"):
+        _with_alarm(lambda: read_record(target))
+    code = _with_alarm(lambda: main(["report", str(tmp_path / "study"), "-o",
+                                     str(tmp_path / "rep"), "--quiet"]))
+    err = _errors(capsys)
+    assert code == 2 and str(target) in err and "not a regular file" in err
+    assert not (tmp_path / "rep").exists()
+
+
+@pytest.mark.parametrize("reader", ["bundle", "circuit", "study"])
+def test_input_files_that_are_fifos_are_refused(tmp_path, capsys, reader):
+    fifo = tmp_path / {"bundle": "r.jsonl.gz", "circuit": "c.json", "study": "s.toml"}[reader]
+    os.mkfifo(fifo)
+    argv = {"bundle": ["report", str(fifo), "-o", str(tmp_path / "out")],
+            "circuit": ["simulate", str(fifo)],
+            "study": ["sweep", "run", str(fifo), "-o", str(tmp_path / "out"), "--dry-run"]}
+    code = _with_alarm(lambda: main(argv[reader] + ["--quiet"]))
+    err = _errors(capsys)
+    assert code == 2 and "not a regular file" in err and err.count("\n") == 1, err

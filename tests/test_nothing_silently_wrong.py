@@ -456,6 +456,42 @@ def test_a_live_claim_is_left_and_a_stale_one_taken(fake_training, tmp_path, cap
     assert res.trained == 2 and not res.left and study_status(tmp_path).done == 6
 
 
+def test_a_paused_writer_keeps_its_claim_a_reused_pid_does_not(fake_training, tmp_path):
+    """A holder stopped (SIGSTOP) past the stale age still exists: its task is left to it. A
+    claim whose PID now names another process (another start time) is stale at once."""
+    import signal
+    import time
+
+    sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(60)"])
+    try:
+        start = claims.start_time(sleeper.pid)
+        assert start is not None and start != claims.start_time(os.getpid())
+        os.kill(sleeper.pid, signal.SIGSTOP)
+        task = SMOKE.tasks()[0].task_id
+        path = claims.claim_path(tmp_path, task)
+        path.parent.mkdir(parents=True)
+        path.write_text(json.dumps({"pid": sleeper.pid, "host": os.uname().nodename,
+                                    "start": start}))
+        past = time.time() - 2 * claims.STALE_AFTER_S
+        os.utime(path, (past, past))  # not refreshed for twice the stale age: it is paused
+        res = run_study(SMOKE, tmp_path, progress=False)
+        assert res.trained == 4 and [t for t, *_ in res.left] == [task]
+        path.write_text(json.dumps({"pid": sleeper.pid, "host": os.uname().nodename,
+                                    "start": "another-boot:1"}))  # the PID, reused
+        res = run_study(SMOKE, tmp_path, progress=False)
+        assert res.trained == 2 and not res.left and study_status(tmp_path).done == 6
+    finally:
+        sleeper.kill()
+        sleeper.wait()
+
+
+def test_claims_record_the_holder_s_start_time(tmp_path):
+    with claims.held(tmp_path, "t") as (mine, _):
+        info = json.loads(claims.claim_path(tmp_path, "t").read_text())
+    assert mine and info["pid"] == os.getpid()
+    assert info["start"] == claims.start_time(os.getpid())
+
+
 # ---- 8. --dry-run applies every check of the real run ------------------------------------------
 def test_dry_run_refuses_what_the_run_refuses(fake_training, tmp_path, capsys):
     run_study(SMOKE, tmp_path, progress=False)

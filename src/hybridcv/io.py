@@ -2,8 +2,12 @@
 hybridcv cache directory (``$HYBRIDCV_CACHE_DIR``, default ``~/.cache/hybridcv``), and the
 memory this machine has available.
 
-Everything hybridcv writes to disk goes through here. A JSON file is written to a temporary file
-in its folder and renamed into place, so a killed process never leaves a half-written file. JSON
+Everything hybridcv writes to disk goes through here. Every file (JSON, CSV, Parquet, npz,
+PNG/SVG, HTML, Markdown, records bundles) is written by :func:`atomic_output`: to a unique
+temporary file in its folder, fsynced, given the permissions the umask asks for, then renamed
+into place, so a killed process or a full disk never leaves a half-written file nor truncates
+the one it replaces; the temporary files a killed write leaves are removed by the next run
+(:func:`remove_stale_temps`). JSON
 is strict: a non-finite number (NaN, inf) is never written (``allow_nan=False``; a value that
 may be undefined is written as ``null``, :func:`json_safe`). A reader names the file it could
 not read. Writes to the cache directory are logged (logger ``hybridcv``, level INFO; the CLI
@@ -12,11 +16,14 @@ shows them on stderr), so nothing lands in a user's home silently.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 import math
 import os
 import tempfile
+import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -70,33 +77,137 @@ def dumps_json(obj: Any, indent: int | None = None, sort_keys: bool = False,
                          f"{exc}") from None
 
 
-def write_json_atomic(path: str | os.PathLike, obj: Any, indent: int | None = None) -> Path:
-    """Write ``obj`` as strict JSON to ``path`` via a temporary file and ``os.replace`` (atomic
-    on POSIX); creates the folder. Returns the path. A non-finite number is a ``ValueError``
-    naming the file, and nothing is written."""
+#: the prefix of every temporary file :func:`atomic_output` writes
+TEMP_PREFIX = ".tmp-"
+#: a temporary file older than this is a killed write's, removed by :func:`remove_stale_temps`
+STALE_TEMP_S = 3600.0
+_UMASK: int | None = None
+
+
+def _umask() -> int:
+    """The process umask (read once: ``os.umask`` can only be read by setting it)."""
+    global _UMASK
+    if _UMASK is None:
+        _UMASK = os.umask(0o022)
+        os.umask(_UMASK)
+    return _UMASK
+
+
+@contextlib.contextmanager
+def atomic_output(path: str | os.PathLike) -> Iterator[Path]:
+    """``with atomic_output(path) as tmp:`` write the file ``tmp`` (any writer: a file name ends
+    like ``path``'s, so ``np.savez``, ``savefig`` and pandas see the same suffix); on a clean
+    exit it is fsynced, given mode ``0o666 & ~umask`` (so a shared folder's group can read it)
+    and renamed onto ``path`` (atomic on POSIX); on an error it is removed and ``path`` is left
+    as it was. Creates the folder."""
     path = Path(path)
-    text = dumps_json(obj, indent=indent, sort_keys=indent is not None, what=str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".json")
+    fd, name = tempfile.mkstemp(dir=path.parent, prefix=TEMP_PREFIX, suffix=f"-{path.name}")
+    os.close(fd)
+    tmp = Path(name)
     try:
-        with os.fdopen(fd, "w") as f:
-            f.write(text)
-            f.flush()
+        yield tmp
+        with open(tmp, "rb+") as f:
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())
         os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
+    """Write UTF-8 ``text`` to ``path`` atomically (:func:`atomic_output`); returns the path."""
+    path = Path(path)
+    with atomic_output(path) as tmp:
+        tmp.write_text(text, encoding="utf-8")
     return path
 
 
+def remove_stale_temps(folder: str | os.PathLike, older_than_s: float = STALE_TEMP_S) -> int:
+    """Remove the temporary files (``.tmp-*``) that killed writes left in ``folder``, those not
+    touched for ``older_than_s`` seconds (a live write's are seconds old); returns how many."""
+    now, n = time.time(), 0
+    try:
+        entries = list(os.scandir(folder))
+    except OSError:
+        return 0
+    for e in entries:
+        try:
+            if (e.name.startswith(TEMP_PREFIX) and e.is_file(follow_symlinks=False)
+                    and now - e.stat(follow_symlinks=False).st_mtime > older_than_s):
+                os.unlink(e.path)
+                n += 1
+        except OSError:
+            pass
+    return n
+
+
+def write_csv_rows(path: str | os.PathLike, rows: list[dict[str, Any]]) -> Path:
+    """``rows`` (dicts) as CSV, atomically, the columns in their first-seen order; returns the
+    path."""
+    import csv
+
+    cols: list[str] = []
+    for r in rows:
+        cols += [k for k in r if k not in cols]
+    path = Path(path)
+    with atomic_output(path) as tmp, open(tmp, "w", newline="", encoding="utf-8") as f:
+        w = csv.DictWriter(f, fieldnames=cols)
+        w.writeheader()
+        w.writerows(rows)
+    return path
+
+
+def write_json_atomic(path: str | os.PathLike, obj: Any, indent: int | None = None) -> Path:
+    """Write ``obj`` as strict JSON to ``path`` atomically (:func:`atomic_output`); creates the
+    folder. Returns the path. A non-finite number is a ``ValueError`` naming the file, and
+    nothing is written."""
+    path = Path(path)
+    text = dumps_json(obj, indent=indent, sort_keys=indent is not None, what=str(path))
+    return write_text_atomic(path, text)
+
+
+#: the largest input file hybridcv reads (a record, a bundle once decompressed, a circuit, a
+#: study file, a manifest): far above any it writes, and below what would exhaust the memory
+MAX_INPUT_BYTES = 1 << 30
+
+
+def read_input_bytes(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> bytes:
+    """The bytes of the input file ``path``. Only a regular file is read (a symlink is
+    followed): a FIFO, a device (``/dev/zero``) or a folder is a ``ValueError`` naming it, found
+    without blocking (opened non-blocking, then ``fstat``), and so is a file over ``limit``
+    bytes. ``OSError`` (missing, unreadable) passes through."""
+    import stat
+
+    fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
+    with os.fdopen(fd, "rb") as f:
+        st = os.fstat(fd)
+        if not stat.S_ISREG(st.st_mode):
+            kind = ("a FIFO" if stat.S_ISFIFO(st.st_mode) else "a folder"
+                    if stat.S_ISDIR(st.st_mode) else "a device or socket")
+            raise ValueError(f"{str(path)!r} is {kind}, not a regular file")
+        if st.st_size > limit:
+            raise ValueError(f"{str(path)!r} is {st.st_size} bytes, over the {limit}-byte "
+                             "limit of an input file")
+        return f.read(limit + 1)
+
+
+def read_input_text(path: str | os.PathLike, limit: int = MAX_INPUT_BYTES) -> str:
+    """:func:`read_input_bytes` decoded as UTF-8; ``ValueError`` naming the file and the byte
+    when it is not UTF-8 text."""
+    try:
+        return read_input_bytes(path, limit).decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{str(path)!r} is not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
+
+
 def read_json(path: str | os.PathLike) -> Any:
-    """Parse a JSON file; ``ValueError`` naming the file when it is not valid JSON."""
+    """Parse a JSON file (a regular file only: :func:`read_input_bytes`); ``ValueError``
+    naming the file when it is not valid JSON."""
     path = Path(path)
     try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
+        return json.loads(read_input_bytes(path).decode("utf-8"))
     except json.JSONDecodeError as exc:
         raise ValueError(f"{str(path)!r} is not valid JSON: {exc}") from None
     except UnicodeDecodeError as exc:

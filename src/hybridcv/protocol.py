@@ -37,6 +37,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.data import DEFAULT_SPLIT, check_split
+from hybridcv.io import read_input_text
 
 __all__ = ["DEFAULT_PROTOCOL", "STATISTICS", "Protocol", "load_protocol", "match_protocol",
            "packaged_protocols"]
@@ -234,7 +235,7 @@ def _load_file(text: str) -> Protocol:
     if text in packaged:
         body, where = packaged[text].read_text(encoding="utf-8"), f"<packaged protocol {text}>"
     elif text.endswith(".toml") and Path(text).is_file():
-        body, where = Path(text).read_text(encoding="utf-8"), text
+        body, where = read_input_text(text), text
     else:
         raise ValueError(f"protocol {text!r} is neither a packaged protocol "
                          f"({', '.join(sorted(packaged)) or 'none'}) nor a protocol file "

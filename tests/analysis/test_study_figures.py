@@ -282,3 +282,16 @@ def test_gate_group_colours_are_never_a_kind_colour():
         for kc in KIND_COLORS.values():
             dist = sum((a - b) ** 2 for a, b in zip(to_rgb(c), to_rgb(kc), strict=True)) ** 0.5
             assert dist > 0.25, (group, c, kc)
+
+
+def test_fig2_at_an_epoch_the_run_lacks_writes_nothing(tmp_path):
+    """`report --epoch 99` wrote the accuracy curves, then failed on the panels: now the epoch
+    is refused before any figure is written."""
+    from fakes import network_record
+    from hybridcv.analysis.network_figures import fig2
+    from hybridcv.models.spec import HybridSpec
+
+    rec = network_record(HybridSpec(modes=1, layers=1, cutoff=3), 0, 0.8, 0.2)
+    with pytest.raises(ValueError, match="not 99"):
+        fig2([("A", [rec])], tmp_path / "out", epoch=99)
+    assert not (tmp_path / "out").exists()

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import shutil
 
 import pytest
@@ -68,13 +67,22 @@ def test_bad_input_one_line_exit_2(tmp_path, capsys, argv, needle):
     assert err.startswith("hybridcv: error:") and needle in err and err.count("\n") == 1
 
 
-@pytest.mark.skipif(os.geteuid() == 0, reason="root can write anywhere")
-def test_unwritable_output_nonroot(tmp_path, capsys):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o500)
-    code = main(["train", "--kind", "classical", "--out", str(ro / "sub"), "--quiet"])
-    assert code == 2 and "cannot create output folder" in capsys.readouterr().err
+def test_output_under_a_file(tmp_path, capsys):
+    # a folder that cannot be created, for root too: its parent is a regular file
+    parent = tmp_path / "plain-file"
+    parent.write_text("x")
+    code = main(["train", "--kind", "classical", "--out", str(parent / "sub"), "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and f"'{parent}' is a file, not a folder" in err
+    assert err.count("\n") == 1 and parent.read_text() == "x"
+
+
+def test_uncreatable_output_folder(capsys):
+    # /proc refuses new folders to root as well (the root-proof form of a read-only parent)
+    code = main(["train", "--kind", "classical", "--out", "/proc/hybridcv-test/sub", "--quiet"])
+    err = capsys.readouterr().err
+    assert code == 2 and "cannot create output folder" in err and "/proc/hybridcv-test" in err
+    assert err.count("\n") == 1
 
 
 def test_output_path_is_a_file(tmp_path, capsys):

@@ -88,3 +88,40 @@ def test_a_batch_counts_its_states_not_the_runtime_again():
     many = simulate_bytes(1, 5, "complex64", n_single=7, kernel="xla", batch=200)
     assert abs(many - one - 199 * (two - one)) <= 200
     assert many < 2 * one  # 200 samples of a 5-level mode are small beside the runtime
+
+
+# ---- the calibration: every estimate is an upper bound of its measured peak ------------------
+def _calibration():
+    import importlib.util
+    import json
+    from pathlib import Path
+
+    bench = Path(__file__).resolve().parents[2] / "bench" / "memory_calibration.py"
+    spec = importlib.util.spec_from_file_location("memory_calibration", bench)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    table = json.loads((bench.parent / "memory_calibration.json").read_text())
+    return mod, table
+
+
+def test_every_estimate_holds_its_measured_peak():
+    """bench/memory_calibration.json holds the peak resident memory each workload added,
+    measured in a fresh process; today's guard must estimate at least that much for each (the
+    estimate recomputed here, by the guard's own code, without running the workload)."""
+    mod, table = _calibration()
+    rows = table["rows"]
+    assert {r["work"] for r in rows} == {"simulate", "train", "classical", "amax", "noise"}
+    assert {r.get("kernel") for r in rows if r["work"] == "train"} == {"native", "xla"}
+    for row in rows:
+        point = {k: v for k, v in row.items() if k in mod.GRID_KEYS}
+        est = mod.estimate(point)
+        assert est >= row["added_mib"] * 2**20, (point, est / 2**20, row["added_mib"])
+
+
+def test_the_calibration_table_in_the_docs_is_the_committed_one():
+    from pathlib import Path
+
+    mod, table = _calibration()
+    page = (Path(__file__).resolve().parents[2] / "docs" / "reliability.md").read_text()
+    begin, end = "<!-- memory calibration: begin -->\n", "<!-- memory calibration: end -->"
+    assert page[page.index(begin) + len(begin):page.index(end)] == mod.markdown(table) + "\n"

@@ -86,19 +86,6 @@ def format_summary(summary: Sequence[dict]) -> str:
     return "\n".join(lines)
 
 
-def write_csv(rows: Sequence[dict], path: str | Path) -> Path:
-    """Rows (dicts with the same keys) as CSV."""
-    import csv
-
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-    return path
-
-
 def cutoff_figure(rows: Sequence[dict], path_stem: str | Path) -> list[Path]:
     """Four panels against the cutoff: maximum validation accuracy (runs and mean ± sd),
     minimum trace, a_max, and trained maximum squeezing in dB (PNG and SVG)."""

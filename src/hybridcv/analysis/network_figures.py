@@ -32,8 +32,7 @@ def fig2(groups: Sequence[tuple[str, Sequence[dict]]], out: str | os.PathLike,
     from hybridcv.train.predict import predict_probs
 
     chosen = [(name, runs, dict(exemplary_run(runs))) for name, runs in groups]
-    paths = accuracy_curves(chosen, Path(out) / "accuracy_curves")
-    panels = []
+    panels = []  # computed first: a bad epoch is refused before any file is written
     for row in range(2):
         for name, _, rec in chosen:
             first, last = figure_epochs(rec)
@@ -46,6 +45,7 @@ def fig2(groups: Sequence[tuple[str, Sequence[dict]]], out: str | os.PathLike,
             probs = (predict_probs(rec, ds.x_val, "initial_params") if ep == 0 else
                      predict_probs(record_at_epoch(rec, ep), ds.x_val, "params"))
             panels.append((f"{name}, {tag} (seed {rec['seed']})", probs, ds.y_val))
+    paths = accuracy_curves(chosen, Path(out) / "accuracy_curves")
     paths += activation_panels(panels, Path(out) / "activations", ncols=len(chosen))
     return paths
 

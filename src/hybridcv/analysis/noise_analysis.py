@@ -17,16 +17,16 @@ JSON goes through :func:`hybridcv.io.write_json_atomic` (strict: an undefined nu
 
 from __future__ import annotations
 
-import csv
 from collections.abc import Callable, Mapping
 from pathlib import Path
 from typing import Any
 
+from hybridcv.io import write_csv_rows
 from hybridcv.outcomes import NEAR_IDEAL_FRACTION, WELL_TRAINED_THRESHOLD
 
 __all__ = ["CURVES_CSV", "DISTRIBUTION_CSV", "DISTRIBUTION_FIG", "DISTRIBUTION_JSON",
            "DRAWS_CSV", "SUMMARY_JSON", "default_output", "distribution_analysis",
-           "noise_analysis", "write_csv"]
+           "noise_analysis"]
 
 CURVES_CSV = "noise_curves.csv"
 DRAWS_CSV = "noise_draws.csv"
@@ -53,17 +53,6 @@ def default_output(source: str | Path) -> Path:
     if is_bundle(src):
         return Path(src.name.removesuffix(BUNDLE_SUFFIX) + "-noise")
     return src / "noise"
-
-
-def write_csv(path: Path, rows: list[Mapping[str, Any]]) -> None:
-    """``rows`` as CSV, the columns in their first-seen order."""
-    cols: list[str] = []
-    for r in rows:
-        cols += [k for k in r if k not in cols]
-    with open(path, "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=cols)
-        w.writeheader()
-        w.writerows(rows)
 
 
 def _trained(folder: str | Path, epoch: int | None, modes: int | None, layers: int | None,
@@ -120,8 +109,8 @@ def noise_analysis(folder: str | Path, out_dir: str | Path, bits: Any, *, group:
         entries.append(entry)
         on_curve(i + 1, len(jobs), f"{job.kind}/{job.group}")
     all_curves = curves["4a"] + curves["4b"]
-    write_csv(out / CURVES_CSV, [row for c in all_curves for row in c.rows()])
-    write_csv(out / DRAWS_CSV, [
+    write_csv_rows(out / CURVES_CSV, [row for c in all_curves for row in c.rows()])
+    write_csv_rows(out / DRAWS_CSV, [
         {"figure": c.meta["figure"], "kind": c.kind, "group": c.group,
          "run_id": c.meta["run_id"], "bits": float(b), "draw": d,
          "val_acc": float(c.val_acc[i, d]), "train_acc": float(c.train_acc[i, d])}
@@ -192,7 +181,7 @@ def distribution_analysis(folder: str | Path, out_dir: str | Path, bits: Any, *,
                                    common_noise=common_noise, bits_chunk=bits_chunk or "auto",
                                    on_done=finished)
     summary = summarize(rows)
-    write_csv(out / DISTRIBUTION_CSV, rows)
+    write_csv_rows(out / DISTRIBUTION_CSV, rows)
     settings = {"bits": [float(b) for b in bits], "draws": draws, "noise_seeds": len(seeds),
                 "other_bits": other_bits, "common_noise": common_noise,
                 "near_ideal_fraction": NEAR_IDEAL_FRACTION,

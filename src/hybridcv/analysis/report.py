@@ -51,6 +51,7 @@ from hybridcv.analysis.stats import (
     stats_markdown,
 )
 from hybridcv.analysis.study_figures import all_figures
+from hybridcv.io import atomic_output, write_text_atomic
 
 __all__ = ["PAPER", "study_tables", "tables_markdown", "write_report"]
 
@@ -187,9 +188,10 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
         tables["matched_per_cutoff.csv"] = matched_c
     files = []
     for name, t in tables.items():
-        t.to_csv(out / name, index=False)
+        with atomic_output(out / name) as tmp:
+            t.to_csv(tmp, index=False)
         files.append(out / name)
-    (out / "stats.md").write_text(stats_markdown(stats), encoding="utf-8")
+    write_text_atomic(out / "stats.md", stats_markdown(stats))
     files.append(out / "stats.md")
     figures = all_figures(df, out, metric)
     for f in figures.values():
@@ -236,7 +238,7 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
     if matches:
         parts.append("<h2>Which classical nets match the 120-parameter hybrid</h2>")
         parts += [html_table(d, c) for c, d in matches]
-    (out / "tables.md").write_text(tables_markdown(st, title), encoding="utf-8")
+    write_text_atomic(out / "tables.md", tables_markdown(st, title))
     files.append(out / "tables.md")
     parts.append("<h2>Figures</h2>")
     for key, f in figures.items():
@@ -248,7 +250,7 @@ def write_report(table: Any, out_dir: str | os.PathLike, title: str = "hybridcv 
             f"<title>{html.escape(title)}</title><style>{CSS}</style>{_DECODE_MARK}</head><body>"
             + "\n".join(parts) + "</body></html>\n")
     html_path = out / "report.html"
-    html_path.write_text(page, encoding="utf-8")
+    write_text_atomic(html_path, page)
     files.append(html_path)
     return {"html": html_path, "stats": stats, "stats_per_cutoff": per_cutoff,
             "overall": overall, "tests": tests, "matched": matched,

@@ -13,6 +13,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from hybridcv.io import atomic_output
+
 __all__ = ["BAND_COLORS", "CLASS_COLORS", "CUTOFF_CMAP", "GROUP_COLORS", "KIND_COLORS",
            "KIND_LABELS", "NETWORK_MARK", "kind_color", "save_figure"]
 
@@ -55,6 +57,7 @@ def save_figure(fig: Any, path_stem: str | Path, formats: Sequence[str] = ("png"
     paths = []
     for fmt in formats:
         path = stem.with_name(f"{stem.name}.{fmt}")
-        fig.savefig(path, format=fmt, dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))
+        with atomic_output(path) as tmp:
+            fig.savefig(tmp, format=fmt, dpi=dpi, **({"bbox_inches": "tight"} if tight else {}))
         paths.append(path)
     return paths

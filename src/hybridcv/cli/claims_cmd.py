@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 from hybridcv.cli.common import add_result_args, emit, is_quiet
+from hybridcv.io import write_text_atomic
 
 HELP = """\
 Judge the paper's claims (networks A and B, the share of well-trained networks, the lead at
@@ -57,12 +58,11 @@ def run(args: argparse.Namespace) -> int:
     judged = {"text": judge_bundle(args.text), "code": judge_bundle(args.code)}
     page = render(judged["text"], judged["code"])
     if target is not None:
-        target.write_text(with_claims_block(target.read_text(encoding="utf-8"), page),
-                          encoding="utf-8")
+        write_text_atomic(target, with_claims_block(target.read_text(encoding="utf-8"), page))
         if not is_quiet(args):
             print(f"hybridcv: claims block of {target} rewritten", file=sys.stderr)
     elif args.output:
-        Path(args.output).write_text(page + "\n", encoding="utf-8")
+        write_text_atomic(args.output, page + "\n")
         if not is_quiet(args):
             print(f"hybridcv: claims -> {args.output}", file=sys.stderr)
     emit(args, None if (target or args.output) else page, judged, what="the judged claims")

@@ -84,7 +84,7 @@ def register(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from hybridcv.analysis.compare import format_table, network_summary
     from hybridcv.data import svm_baseline
-    from hybridcv.io import json_safe, write_json_atomic
+    from hybridcv.io import json_safe, write_json_atomic, write_text_atomic
     from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.study_file import configure
 
@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     a_max, min_trace = rec_a[0]["a_max"], min(r["min_trace"] for r in rec_a)
     summary = json_safe({"networks": rows, "svm": svm, "epochs": args.epochs, "seeds": seeds,
                          "protocol": protocol.name})
-    (out / "compare.md").write_text(table + "\n")
+    write_text_atomic(out / "compare.md", table + "\n")
     write_json_atomic(out / "compare.json", summary)
     figures = []
     if not args.no_figures:

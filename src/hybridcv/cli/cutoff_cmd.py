@@ -98,8 +98,8 @@ def run(args: argparse.Namespace) -> int:
         format_summary,
         study_rows,
         summarize,
-        write_csv,
     )
+    from hybridcv.io import write_csv_rows, write_text_atomic
     from hybridcv.sweep.executors import check_output_dir
     from hybridcv.sweep.study_file import configure
 
@@ -122,10 +122,10 @@ def run(args: argparse.Namespace) -> int:
         return code
     rows = study_rows(records)
     summary = summarize(rows)
-    write_csv(rows, out / "cutoff_study.csv")
-    write_csv(summary, out / "cutoff_summary.csv")
+    write_csv_rows(out / "cutoff_study.csv", rows)
+    write_csv_rows(out / "cutoff_summary.csv", summary)
     table = format_summary(summary)
-    (out / "cutoff_summary.md").write_text(table + "\n")
+    write_text_atomic(out / "cutoff_summary.md", table + "\n")
     figures = []
     if not args.no_figures:
         figures = [str(p) for p in cutoff_figure(rows, out / "cutoff_study")]

@@ -4,7 +4,6 @@ or PennyLane weight arrays, and back."""
 from __future__ import annotations
 
 import argparse
-import json
 
 from hybridcv.cli.common import (
     add_output_arg,
@@ -13,6 +12,7 @@ from hybridcv.cli.common import (
     emit,
     selected_hybrid,
 )
+from hybridcv.io import read_json
 
 EXPORT_HELP = """\
 Write the quantum part of one trained hybrid run as a Strawberry Fields Blackbird program
@@ -112,7 +112,7 @@ def run_import(args: argparse.Namespace) -> int:
     manifest = Path(args.folder) / "manifest.json"
     dtype = "complex64"
     try:
-        spec = json.loads(manifest.read_text()).get("spec", {})
+        spec = read_json(manifest).get("spec", {})
         dtype = spec.get("dtype", dtype) if spec.get("dtype") in ("complex64",
                                                                   "complex128") else dtype
     except (OSError, ValueError, AttributeError):

@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.cli.common import add_epoch_arg, add_output_arg, add_result_args, emit
+from hybridcv.io import read_json
 
 NAME = "report"
 
@@ -83,7 +84,6 @@ def register(subparsers: Any) -> argparse.ArgumentParser:
 
 def _sections(base: Path, args: argparse.Namespace) -> list[Any]:
     """The compare and noise results found for the report (see the epilog)."""
-    import json
 
     from hybridcv.analysis.noise_analysis import (
         DISTRIBUTION_FIG,
@@ -99,8 +99,8 @@ def _sections(base: Path, args: argparse.Namespace) -> list[Any]:
 
     def read(path: Path) -> Any:
         try:
-            return json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, json.JSONDecodeError) as exc:
+            return read_json(path)
+        except (OSError, ValueError) as exc:
             raise ValueError(f"cannot read {str(path)!r}: {exc}") from None
 
     out = []

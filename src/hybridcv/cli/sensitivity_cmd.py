@@ -5,11 +5,11 @@ shares, the well-trained means, Fisher's and Welch's tests
 from __future__ import annotations
 
 import argparse
-import json
 import math
 from pathlib import Path
 
 from hybridcv.cli.common import add_output_arg, add_result_args, emit
+from hybridcv.io import read_json
 
 HELP = """\
 Compare the runs of one or more VARIANT folders (study folders, record files or bundles) with
@@ -47,7 +47,7 @@ def variant_name(source: str) -> str:
     manifest = path / "study.json"
     if manifest.is_file():
         try:
-            name = json.loads(manifest.read_text()).get("name")
+            name = read_json(manifest).get("name")
             if isinstance(name, str) and name:
                 return name
         except (OSError, ValueError):
@@ -73,10 +73,10 @@ def run(args: argparse.Namespace) -> int:
     table = sensitivity_markdown(rows)
     clean = [{k: _strict(v) for k, v in r.items()} for r in rows]
     if args.output:
-        from hybridcv.io import ensure_writable_dir, write_json_atomic
+        from hybridcv.io import ensure_writable_dir, write_json_atomic, write_text_atomic
 
         out = ensure_writable_dir(args.output)
-        (out / "sensitivity.md").write_text(table + "\n")
+        write_text_atomic(out / "sensitivity.md", table + "\n")
         write_json_atomic(out / "sensitivity.json",
                           {"baseline": str(args.baseline), "variants": dict(zip(
                               names, args.variants, strict=True)), "rows": clean}, indent=1)

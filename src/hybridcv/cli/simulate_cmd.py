@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from hybridcv.cli.common import add_output_arg, add_result_args, is_quiet
+from hybridcv.io import read_input_text
 
 NAME = "simulate"
 EXAMPLE = "example"
@@ -107,10 +108,10 @@ def read_circuit(source: str) -> tuple[Any, dict[str, Any]]:
         name, text = "<stdin>", sys.stdin.read()
     else:
         path = Path(source)
-        if not path.is_file():
+        if not path.exists() or path.is_dir():
             what = "is a directory" if path.is_dir() else "not found"
             raise FileNotFoundError(f"circuit file {source!r} {what}")
-        name, text = source, path.read_text(encoding="utf-8")
+        name, text = source, read_input_text(path)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -166,11 +167,11 @@ def run(args: argparse.Namespace) -> int:
     if dtype not in DTYPES:
         raise ValueError(f"dtype {dtype!r} is not one of {list(DTYPES)}")
     out = simulate_to_dict(ops, n_modes, cutoff, dtype, ket=args.ket)
-    from hybridcv.io import dumps_json
+    from hybridcv.io import dumps_json, write_text_atomic
 
     text = dumps_json(out, indent=2, what="the simulate output")  # strict: never a bare NaN
     if args.output:
-        Path(args.output).write_text(text + "\n", encoding="utf-8")
+        write_text_atomic(args.output, text + "\n")
     elif not is_quiet(args):
         print(text)
     return 0

@@ -29,7 +29,6 @@ losses (all the paper's functions, its settings).
 from __future__ import annotations
 
 import argparse
-import json
 import time
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
@@ -42,6 +41,7 @@ import numpy as np
 import optax
 
 from hybridcv.circuits import Circuit, Dgate, Kgate, Param, Rgate, Sgate
+from hybridcv.io import atomic_output, write_json_atomic
 
 #: the per-layer parameters, in the order their gates act (``L_i`` above)
 LAYER_PARAMS = ("theta1", "s_r", "s_phi", "theta2", "d_r", "d_phi", "kappa")
@@ -222,7 +222,8 @@ def plot(fits: Mapping[str, Fit], path: Path | str) -> None:
         ax.axis("off")
     axes.flat[0].legend(fontsize=7, loc="best")
     fig.tight_layout()
-    fig.savefig(path, dpi=90)
+    with atomic_output(path) as tmp:
+        fig.savefig(tmp, dpi=90, format=Path(path).suffix.lstrip(".") or "png")
     plt.close(fig)
 
 
@@ -250,8 +251,7 @@ def reproduce(out: Path | str, targets: tuple[str, ...] = tuple(TARGETS), seed: 
                           "seconds": round(f.seconds, 2)} for n, f in fits.items()},
         "total_seconds": round(time.perf_counter() - t0, 1),
     }
-    (out / "killoran_fit.json").write_text(json.dumps(summary, indent=2) + "\n",
-                                           encoding="utf-8")
+    write_json_atomic(out / "killoran_fit.json", summary, indent=2)
     return summary
 
 

@@ -35,7 +35,13 @@ import numpy as np
 from hybridcv import __version__
 from hybridcv.export.blackbird import cv_from_ops, parse_blackbird, to_blackbird
 from hybridcv.export.pennylane import PENNYLANE_ORDER, pennylane_arrays, pennylane_shapes
-from hybridcv.io import ensure_writable_dir, read_json, write_json_atomic
+from hybridcv.io import (
+    atomic_output,
+    ensure_writable_dir,
+    read_json,
+    write_json_atomic,
+    write_text_atomic,
+)
 from hybridcv.models.hybrid import encode, encoding_scale
 from hybridcv.models.network import forward
 from hybridcv.models.spec import HybridSpec, spec_from_dict
@@ -133,6 +139,12 @@ def _readme(spec: HybridSpec, fmt: str, sample_file: str | None) -> str:
     return "\n".join(lines)
 
 
+def _savez(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    """``np.savez`` of ``arrays`` to ``path``, atomically."""
+    with atomic_output(path) as tmp:
+        np.savez(tmp, **arrays)
+
+
 def export_network(spec: HybridSpec, params: Mapping[str, Any], a_max: float, fmt: str,
                    out: str | os.PathLike, *, sample: Mapping[str, Any] | None = None,
                    measure: bool = False, meta: Mapping[str, Any] | None = None) -> list[Path]:
@@ -149,7 +161,7 @@ def export_network(spec: HybridSpec, params: Mapping[str, Any], a_max: float, fm
     written: list[Path] = []
     classical = {f"{layer}_{k}": np.asarray(params[layer][k], rdt)
                  for layer in ("dense_in", "dense_out") for k in ("kernel", "bias")}
-    np.savez(out / CLASSICAL, **classical)
+    _savez(out / CLASSICAL, classical)
     written.append(out / CLASSICAL)
     meta = dict(meta or {})
     files = {"classical": CLASSICAL}
@@ -167,12 +179,12 @@ def export_network(spec: HybridSpec, params: Mapping[str, Any], a_max: float, fm
     sample_file = None
     if fmt == "blackbird":
         text = to_blackbird(spec, cv, a_max, None, name=name, measure=measure, header=header)
-        (out / CIRCUIT).write_text(text)
+        write_text_atomic(out / CIRCUIT, text)
         written.append(out / CIRCUIT)
         files["circuit"] = CIRCUIT
     else:
         arrays = pennylane_arrays(cv, spec.layers, spec.modes, rdt)
-        np.savez(out / CV_LAYERS, **arrays)
+        _savez(out / CV_LAYERS, arrays)
         written.append(out / CV_LAYERS)
         files["cv_layers"] = CV_LAYERS
         manifest["pennylane"] = {
@@ -187,10 +199,10 @@ def export_network(spec: HybridSpec, params: Mapping[str, Any], a_max: float, fm
             sample_file = f"circuit_sample{idx}.xbb"
             text = to_blackbird(spec, cv, a_max, enc, name=name, measure=measure,
                                 header=header + [f"input sample {idx} ({sample.get('split')})"])
-            (out / sample_file).write_text(text)
+            write_text_atomic(out / sample_file, text)
         else:
             sample_file = f"encoding_sample{idx}.npz"
-            np.savez(out / sample_file, **{k: enc[:, i] for i, k in enumerate(ENC_KEYS)})
+            _savez(out / sample_file, {k: enc[:, i] for i, k in enumerate(ENC_KEYS)})
         written.append(out / sample_file)
         files["sample"] = sample_file
         manifest["sample"] = {"index": idx, "split": sample.get("split"),
@@ -198,7 +210,7 @@ def export_network(spec: HybridSpec, params: Mapping[str, Any], a_max: float, fm
                               "encoding": enc.astype(float).tolist(),
                               "xq": xq.astype(float).tolist(),
                               "probs": probs.astype(float).tolist()}
-    (out / "README.txt").write_text(_readme(spec, fmt, sample_file))
+    write_text_atomic(out / "README.txt", _readme(spec, fmt, sample_file))
     written.append(out / "README.txt")
     manifest["files"] = files
     write_json_atomic(out / MANIFEST, manifest)

@@ -11,7 +11,7 @@ here can overflow, and nothing iterates over a size or builds a power of one.
 
 **The model** (bytes). Every estimate is an upper bound of the peak resident memory a run adds
 to a process that has imported hybridcv, checked against the peaks measured on a grid of sizes
-(``bench/memory_calibration.py``; the table is in docs/reliability.md, "The memory guard", and
+(``bench/memory_calibration.py``; the table is in docs/reliability.md, "Size and memory guard", and
 ``tests/fock/test_memory.py`` fails if an estimate falls below a committed measurement). It is a
 sum of explained terms, not a fit; with ``S`` the bytes of one state (``D^M`` amplitudes of 8
 bytes in complex64, 16 in complex128; ``D^(2M)`` for a density matrix):

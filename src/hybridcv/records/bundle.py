@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 import os
 from collections.abc import Mapping
@@ -10,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from hybridcv.io import MAX_INPUT_BYTES, atomic_output, read_input_bytes
 from hybridcv.records.ids import record_run_id
 from hybridcv.records.schema import RecordError, upgrade
 
@@ -48,13 +50,11 @@ def write_bundle(path: str | os.PathLike, records: list[Mapping[str, Any]],
         raise ValueError(f"a records bundle is named *{BUNDLE_SUFFIX}, got {str(path)!r}")
     head = {"format": BUNDLE_FORMAT, "bundle_version": 1, "n_records": len(records),
             **dict(header or {})}
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".tmp-{path.name}")
-    with gzip.open(tmp, "wt", encoding="utf-8", compresslevel=9) as f:
+    with atomic_output(path) as tmp, gzip.open(tmp, "wt", encoding="utf-8",
+                                               compresslevel=9) as f:
         f.write(json.dumps(head, sort_keys=True) + "\n")
         for rec in sorted(records, key=lambda r: str(r.get("run_id", ""))):
             f.write(json.dumps(_compact(dict(rec)), sort_keys=True, allow_nan=False) + "\n")
-    os.replace(tmp, path)
     return path
 
 
@@ -64,13 +64,22 @@ def read_bundle(path: str | os.PathLike) -> tuple[dict[str, Any], list[dict[str,
     import gzip
 
     path = Path(path)
-    if not path.is_file():
+    if not path.exists():
         raise FileNotFoundError(f"no such records bundle: {str(path)!r}")
+    packed = read_input_bytes(path)  # a regular file only, of a bounded size
     try:
-        with gzip.open(path, "rt", encoding="utf-8") as f:
-            lines = f.read().splitlines()
+        with gzip.GzipFile(fileobj=io.BytesIO(packed)) as f:
+            text = f.read(MAX_INPUT_BYTES + 1)
     except (OSError, EOFError) as exc:
         raise ValueError(f"{str(path)!r} is not a readable gzip file: {exc}") from None
+    if len(text) > MAX_INPUT_BYTES:
+        raise ValueError(f"{str(path)!r} decompresses to over {MAX_INPUT_BYTES} bytes, the "
+                         "limit of an input file")
+    try:
+        lines = text.decode("utf-8").splitlines()
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{str(path)!r} is not UTF-8 text once decompressed ({exc.reason} at "
+                         f"byte {exc.start})") from None
     if not lines:
         raise ValueError(f"{str(path)!r} is empty")
     try:

@@ -9,7 +9,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from hybridcv.io import read_json, write_json_atomic
+from hybridcv.io import read_input_bytes, read_json, write_json_atomic
 from hybridcv.records.bundle import BUNDLE_SUFFIX, is_bundle, read_bundle
 from hybridcv.records.ids import check_run_id, record_run_id
 from hybridcv.records.schema import RecordError, record_status, upgrade
@@ -86,7 +86,7 @@ def read_record(path: str | os.PathLike, run_id: str | None = None) -> dict[str,
     a record whose contents hash to another id is damaged."""
     path = Path(path)
     try:
-        raw = json.loads(path.read_bytes().decode("utf-8"))
+        raw = json.loads(read_input_bytes(path).decode("utf-8"))
     except json.JSONDecodeError as exc:
         raise RecordError(str(path), f"damaged record: not valid JSON ({exc})") from None
     except UnicodeDecodeError as exc:
@@ -94,6 +94,9 @@ def read_record(path: str | os.PathLike, run_id: str | None = None) -> dict[str,
                                      f"{exc.start})") from None
     except OSError as exc:
         raise RecordError(str(path), f"cannot read: {exc.strerror or exc}",
+                          kind="unreadable") from None
+    except ValueError as exc:  # a FIFO, a device, a file over the size limit: left alone
+        raise RecordError(str(path), f"cannot read: {str(exc).split(': ', 1)[-1]}",
                           kind="unreadable") from None
     rec = upgrade(raw, where=str(path))
     if run_id is not None:

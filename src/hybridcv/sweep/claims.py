@@ -1,18 +1,23 @@
 """Per-task claims: several writers on one study folder share its tasks instead of training each
 one twice.
 
-Before a worker trains a task it creates ``<study>/claims/<task_id>.json`` (its PID, host and
-the time) with an atomic ``link``: exactly one writer gets it. Another writer that finds a live
-claim skips the task (and says so: the task is *left to* the holder); while it trains, the
-holder refreshes its claim (the file's mtime, every :data:`REFRESH_S` seconds, from a thread)
-and removes it when the task is done or fails (:func:`held`).
+Before a worker trains a task it creates ``<study>/claims/<task_id>.json`` (its PID, host, the
+process's start time and the time) with an atomic ``link``: exactly one writer gets it. Another
+writer that finds a live claim skips the task (and says so: the task is *left to* the holder);
+while it trains, the holder refreshes its claim (the file's mtime, every :data:`REFRESH_S`
+seconds, from a thread) and removes it when the task is done or fails (:func:`held`).
 
-A claim is **stale**, and is broken by the next writer, when its holder cannot be running: on the
-same host, its PID is gone; on any host, it was not refreshed for :data:`STALE_AFTER_S`
-seconds (a killed SLURM job). So a ``kill -9`` never blocks a study for long, and two ``sweep
-run`` (or ``--shard i/N``) processes on one folder train every run exactly once. (A Dask task
-retried on another host right after its worker was lost may find the dead worker's claim still
-fresh: it is left, and the next run of the command, :data:`STALE_AFTER_S` later, trains it.)
+A claim is **stale**, and is broken by the next writer, when its holder cannot be running. On
+the same host the process itself is asked: the claim is stale when its PID is gone, or is now
+another process's (a PID reused after a restart: the start time, Linux's ``/proc/<pid>/stat``
+field 22 with the boot id, differs), and live however long ago it was refreshed (a writer paused
+with SIGSTOP, or swapped out, is not taken over while it exists). On another host, and for the
+claims of writers that recorded no start time, a claim not refreshed for :data:`STALE_AFTER_S`
+seconds is stale (a killed SLURM job). So a ``kill -9`` never blocks a study for long, and two
+``sweep run`` (or ``--shard i/N``) processes on one folder train every run exactly once. (A Dask
+task retried on another host right after its worker was lost may find the dead worker's claim
+still fresh: it is left, and the next run of the command, :data:`STALE_AFTER_S` later, trains
+it.)
 """
 
 from __future__ import annotations
@@ -27,6 +32,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from hybridcv.io import read_input_text
+
 CLAIMS_DIR = "claims"
 #: a claim not refreshed for this long is stale whatever its host
 STALE_AFTER_S = 300.0
@@ -38,8 +45,25 @@ def claim_path(study_dir: str | os.PathLike, task_id: str) -> Path:
     return Path(study_dir) / CLAIMS_DIR / f"{task_id}.json"
 
 
+def start_time(pid: int) -> str | None:
+    """``"<boot id>:<start>"`` of a live process: the boot id of this machine and the process's
+    start in clock ticks after boot (``/proc/<pid>/stat``, field 22), which together name one
+    process for good (a PID is reused, the pair is not); ``None`` where ``/proc`` is absent or
+    the process is gone."""
+    try:
+        stat = Path(f"/proc/{int(pid)}/stat").read_text()
+        boot = Path("/proc/sys/kernel/random/boot_id").read_text().strip()
+        return f"{boot}:{stat.rsplit(')', 1)[1].split()[19]}"
+    except (OSError, IndexError, ValueError, OverflowError):
+        return None
+
+
 def _me() -> dict[str, Any]:
-    return {"pid": os.getpid(), "host": socket.gethostname()}
+    me: dict[str, Any] = {"pid": os.getpid(), "host": socket.gethostname()}
+    start = start_time(os.getpid())
+    if start is not None:
+        me["start"] = start
+    return me
 
 
 def _pid_alive(pid: int) -> bool:
@@ -61,7 +85,7 @@ def describe(info: dict[str, Any]) -> str:
 
 def _read(path: Path) -> dict[str, Any] | None:
     try:
-        info = json.loads(path.read_text(encoding="utf-8"))
+        info = json.loads(read_input_text(path, limit=1 << 16))
         info["mtime"] = path.stat().st_mtime
         return info if isinstance(info, dict) else {}
     except FileNotFoundError:
@@ -73,13 +97,17 @@ def _read(path: Path) -> dict[str, Any] | None:
 def is_stale(info: dict[str, Any], now: float | None = None) -> bool:
     """True when the holder of a claim cannot be working on it any more."""
     now = time.time() if now is None else now
-    if now - float(info.get("mtime", 0.0)) > STALE_AFTER_S:
-        return True
-    me = _me()
-    if info.get("host") == me["host"]:
+    if info.get("host") == socket.gethostname():
         pid = info.get("pid")
-        return not (isinstance(pid, int) and _pid_alive(pid))
-    return False
+        if not (isinstance(pid, int) and _pid_alive(pid)):
+            return True
+        start = info.get("start")
+        if isinstance(start, str) and start_time(pid) is not None:
+            return start_time(pid) != start  # the same process: live however long it pauses
+    try:
+        return now - float(info.get("mtime", 0.0)) > STALE_AFTER_S
+    except (TypeError, ValueError):
+        return True
 
 
 def holder(study_dir: str | os.PathLike, task_id: str) -> dict[str, Any] | None:

@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hybridcv.io import ensure_writable_dir, read_json, write_json_atomic
+from hybridcv.io import ensure_writable_dir, read_json, remove_stale_temps, write_json_atomic
 from hybridcv.records import DAMAGED_DIR, RUNS_DIR, record_state
 from hybridcv.sweep import claims, dask_executor
 from hybridcv.sweep.dask_executor import MissingDependencyError, SlurmOptions
@@ -319,6 +319,8 @@ def run_study(study: Study, study_dir: str | os.PathLike | None = None, *,
     plan = plan_study(study, study_dir, executor=executor, shard=shard, force=force)
     out_dir = ensure_writable_dir(plan.study_dir)
     write_manifest(study, out_dir, force=force)
+    for folder in (out_dir, out_dir / RUNS_DIR, out_dir / claims.CLAIMS_DIR):
+        remove_stale_temps(folder)  # the temporary files of writes that were killed
     todo: list[tuple[Task, dict, int]] = []
     planned = plan.planned
     for t, n in plan.todo:

@@ -8,13 +8,12 @@ the paper's violin statistic, A14; the final one is logged beside it).
 
 from __future__ import annotations
 
-import json
 import os
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-from hybridcv.io import read_json
+from hybridcv.io import atomic_output, read_json
 from hybridcv.outcomes import DEFAULT_N_VAL
 from hybridcv.records import (
     DAMAGED_DIR,
@@ -196,7 +195,7 @@ def study_status(study_dir: str | os.PathLike) -> StudyStatus:
         if missing and epath.is_file():
             ss.failed += missing
             try:
-                st.errors[task.task_id] = json.loads(epath.read_text()).get("error", "?")
+                st.errors[task.task_id] = read_json(epath).get("error", "?")
             except (OSError, ValueError):
                 st.errors[task.task_id] = f"unreadable {ERRORS_DIR}/{epath.name}"
     st.other_records = len(have - wanted)
@@ -359,7 +358,8 @@ def write_table(df: Any, prefix: str | os.PathLike, formats: tuple[str, ...] = (
     for fmt in formats:
         path = prefix.with_name(prefix.name + f".{fmt}")
         if fmt == "csv":
-            df.to_csv(path, index=False)
+            with atomic_output(path) as tmp:
+                df.to_csv(tmp, index=False)
         elif fmt == "parquet":
             try:
                 import pyarrow  # noqa: F401
@@ -367,7 +367,8 @@ def write_table(df: Any, prefix: str | os.PathLike, formats: tuple[str, ...] = (
                 raise OSError("writing Parquet needs pyarrow, a dependency of hybridcv that "
                               "is missing here: pip install pyarrow (or pass --format csv)"
                               ) from None
-            df.to_parquet(path, index=False)
+            with atomic_output(path) as tmp:
+                df.to_parquet(tmp, index=False)
         else:
             raise ValueError(f"table format {fmt!r} not in ['csv', 'parquet']")
         paths.append(path)

@@ -60,6 +60,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from hybridcv.io import read_input_text
 from hybridcv.models.physics import Physics
 from hybridcv.models.spec import make_spec
 from hybridcv.models.vocab import KINDS
@@ -340,6 +341,8 @@ def locate_study(source: str | os.PathLike, packaged_only: bool = False) -> Stud
             return StudySource("file", p.stem, p)
         if p.is_dir():
             return StudySource("folder", p.name, p)
+        if p.exists():  # a FIFO, a device: refused by name when read
+            return StudySource("file", p.stem, p)
     names = ", ".join(sorted(packaged)) or "none"
     what = "packaged study" if packaged_only else "study file"
     raise FileNotFoundError(f"{what} {text!r} not found (packaged studies: {names})")
@@ -358,7 +361,7 @@ def resolve_study_path(source: str | Path, packaged_only: bool = False) -> tuple
     if src.kind == "folder":
         raise FileNotFoundError(f"study file {os.fspath(source)!r} is a directory (a study "
                                 f"folder: 'hybridcv sweep run {os.fspath(source)}' resumes it)")
-    return str(src.path), src.path.read_text(encoding="utf-8"), src.path.stem
+    return str(src.path), read_input_text(src.path), src.path.stem
 
 
 def read_study_table(source: str | Path, packaged_only: bool = False
