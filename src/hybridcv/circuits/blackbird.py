@@ -234,6 +234,9 @@ def load_blackbird(text: str, cutoff: int | None = None, modes: int | None = Non
 
 def _bb_value(v: Any, where: str) -> str:
     if isinstance(v, O.Param):
+        if v.index:
+            raise ValueError(f"{where}: the array element {v} has no Blackbird form (a free "
+                             "parameter there is one scalar name); bind the weights first")
         return "{" + v.name + "}"
     if O.is_traced(v) or np.ndim(v) != 0:
         raise ValueError(f"{where}: Blackbird has no per-sample array or traced values")

@@ -66,16 +66,32 @@ CATEGORIES = ("gate", "channel", "preparation")
 class Param:
     """A free (symbolic) parameter: its value is looked up by ``name`` in the ``params`` pytree
     given to :meth:`hybridcv.circuits.Circuit.run` (a scalar, or a ``(batch,)`` array of
-    per-sample values; traced values under ``jit``/``grad``/``vmap`` included)."""
+    per-sample values; traced values under ``jit``/``grad``/``vmap`` included).
+
+    ``index`` (default ``()``: the whole value) reads one element or row of an array value:
+    ``Param("w.r", (l, i))`` is ``params["w"]["r"][l, i]``, so one weight array of a template
+    (:func:`hybridcv.circuits.templates.cv_neural_net_layers`) feeds many gates. The run checks
+    each index against the array's shape and refuses an array whose leading axes are larger
+    than the indices read from it (values no operation uses)."""
 
     name: str
+    index: tuple[int, ...] = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name:
             raise TypeError(f"Param needs a non-empty string name, got {self.name!r}")
+        idx = self.index
+        if not isinstance(idx, tuple) or any(
+                isinstance(i, bool) or not isinstance(i, (int, np.integer)) or i < 0
+                for i in idx):
+            raise TypeError(f"Param {self.name!r}: index must be a tuple of non-negative ints, "
+                            f"got {idx!r}")
+        object.__setattr__(self, "index", tuple(int(i) for i in idx))
 
     def __str__(self) -> str:
-        return self.name
+        if not self.index:
+            return self.name
+        return f"{self.name}[{', '.join(str(i) for i in self.index)}]"
 
 
 def is_traced(v: Any) -> bool:
@@ -119,7 +135,7 @@ def check_real(where: str, name: str, v: Any) -> Any:
 def format_value(v: Any) -> str:
     """SF-style text of one parameter: ``.4g`` numbers, a Param's name, an array's shape."""
     if isinstance(v, Param):
-        return v.name
+        return str(v)
     if is_traced(v):
         return f"<traced {v.shape}>"
     arr = np.asarray(v)
@@ -500,7 +516,7 @@ class PennyLaneInterferometer(Operation):
     def param_text(self) -> str:
         def one(v):
             if isinstance(v, Param):
-                return v.name
+                return str(v)
             if isinstance(v, tuple):
                 return "[" + ", ".join(format_value(x) for x in v) + "]"
             return f"<array {np.shape(v)}>"
@@ -672,7 +688,7 @@ class _StatePreparation(Preparation):
 
     def param_text(self) -> str:
         v = self.params[0]
-        return v.name if isinstance(v, Param) else f"<array {np.shape(v)}>"
+        return str(v) if isinstance(v, Param) else f"<array {np.shape(v)}>"
 
     def key(self) -> tuple:
         v = self.params[0]

@@ -100,21 +100,64 @@ def _flatten(params: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def _resolve(op: O.Operation, params: Mapping[str, Any], used: set[str],
+def _lookup(op: O.Operation, pname: str, p: O.Param, params: Mapping[str, Any],
+            reads: dict[str, list[tuple[int, ...]]]) -> Any:
+    """The value of the free ``p`` (its element ``p.index`` of an array value, checked against
+    the array's shape), noting the read in ``reads``."""
+    if p.name not in params:
+        raise ValueError(f"{op}: parameter {pname} is the free Param({p.name!r}) but "
+                         f"run(params) has no value for it (keys: {sorted(params)})")
+    reads.setdefault(p.name, []).append(p.index)
+    v = params[p.name]
+    if not p.index:
+        return v
+    shape = np.shape(v)
+    if len(shape) < len(p.index) or any(i >= n for i, n in zip(p.index, shape, strict=False)):
+        raise ValueError(f"{op}: parameter {pname} is {p}, but run(params)[{p.name!r}] has "
+                         f"shape {shape}")
+    return (v if isinstance(v, (jax.Array, np.ndarray)) else np.asarray(v))[p.index]
+
+
+def _check_reads(params: Mapping[str, Any], reads: dict[str, list[tuple[int, ...]]]) -> None:
+    """ValueError when an array read by indexed Params has leading axes longer than the
+    indices read (values no operation uses, as an unknown name is)."""
+    for name, idxs in reads.items():
+        k = min(len(ix) for ix in idxs)
+        if k == 0:
+            continue
+        need = tuple(max(ix[a] for ix in idxs) + 1 for a in range(k))
+        shape = np.shape(params[name])
+        if shape[:k] != need:
+            raise ValueError(f"run: params[{name!r}] has shape {shape}, but the circuit reads "
+                             f"its leading axes {need} only (an array of that shape is "
+                             f"expected)")
+
+
+def _check_mesh(op: O.PennyLaneInterferometer, values: list[Any]) -> None:
+    """The resolved angle vectors of a PennyLane interferometer have ``M(M-1)/2``, ``M(M-1)/2``
+    and ``M`` entries (a short traced vector would otherwise be read out of bounds)."""
+    m = len(op.modes)
+    want = (m * (m - 1) // 2, m * (m - 1) // 2, m)
+    for pname, v, n in zip(op.param_names, values, want, strict=True):
+        got = len(v) if isinstance(v, tuple) else (np.shape(v) or (None,))[0]
+        if got != n:
+            raise ValueError(f"{op} on {m} modes: {pname} needs {n} angle(s), got shape "
+                             f"{np.shape(v)}")
+
+
+def _resolve(op: O.Operation, params: Mapping[str, Any], reads: dict[str, list[tuple[int, ...]]],
              cutoff: int) -> list[Any]:
     """The operation's parameter values with every Param looked up (and checked: real and
     finite, and for a ``Vgate`` converged at the cutoff, when concrete)."""
     out = []
     for pname, v in zip(op.param_names, op.params, strict=True):
         if isinstance(v, O.Param):
-            if v.name not in params:
-                raise ValueError(f"{op}: parameter {pname} is the free Param({v.name!r}) but "
-                                 f"run(params) has no value for it (keys: {sorted(params)})")
-            used.add(v.name)
-            v = params[v.name]
+            v = _lookup(op, pname, v, params, reads)
             if not isinstance(op, (O._StatePreparation, O.PennyLaneInterferometer)):
                 O.check_real(f"{op}", pname, v)
         out.append(v)
+    if isinstance(op, O.PennyLaneInterferometer):
+        _check_mesh(op, out)
     if isinstance(op, O.Vgate) and isinstance(op.params[0], O.Param):
         O.check_cubic_phase(out[0], cutoff, op.gamma_max)
     if isinstance(op, (O.LossChannel, O.ThermalLossChannel)):
@@ -267,12 +310,13 @@ def run(circuit: Any, params: Mapping[str, Any] | None = None, *, dtype: Any = N
     if not isinstance(params, Mapping):
         raise TypeError(f"run: params must be a dict {{name: value}}, got {type(params).__name__}")
     params = _flatten(params)
-    used: set[str] = set()
-    resolved = [(op, _resolve(op, params, used, d)) for op in circuit.ops]
-    unknown = sorted(set(params) - used)
+    reads: dict[str, list[tuple[int, ...]]] = {}
+    resolved = [(op, _resolve(op, params, reads, d)) for op in circuit.ops]
+    unknown = sorted(set(params) - set(reads))
     if unknown:
         raise ValueError(f"run: params has values for {unknown}, which no operation uses (free "
                          f"parameters: {circuit.free_parameters()})")
+    _check_reads(params, reads)
     sizes = set().union(*(_batch_of(op, v) for op, v in resolved))
     if len(sizes - {1}) > 1:
         raise ValueError(f"run: per-sample parameters of different batch sizes {sorted(sizes)}")
