@@ -7,7 +7,8 @@ Modules: ``ops`` (the operations and free parameters :class:`Param`), ``program`
 :class:`Circuit`), ``registers`` (SF's ``q[i]`` and the open contexts), ``run`` (execution and
 the :class:`Result`), ``convert`` (the reference op-list format of
 :func:`hybridcv.fock.simulate`), ``draw`` (text and matplotlib), ``blackbird`` (SF's Blackbird
-text, import and export).
+text, import and export), ``templates`` (PennyLane's ``CVNeuralNetLayers``: shapes, initialiser,
+layers; docs/migrating.md).
 
 Example::
 
@@ -57,11 +58,17 @@ from hybridcv.circuits.ops import (
 from hybridcv.circuits.program import Circuit
 from hybridcv.circuits.registers import RegRef
 from hybridcv.circuits.run import Result, run
+from hybridcv.circuits.templates import (
+    cv_neural_net_layers,
+    cv_neural_net_layers_shapes,
+    init_cv_neural_net_layers,
+)
 
 __all__ = [
     "OPERATIONS", "BSgate", "CKgate", "CXgate", "CZgate", "Catstate", "Circuit", "Coherent",
     "DensityMatrix", "Dgate", "DisplacedSqueezed", "Fock", "Fouriergate", "Interferometer",
     "Ket", "Kgate", "LossChannel", "MZgate", "Operation", "Param", "PennyLaneInterferometer",
     "Pgate", "RegRef", "Result", "Rgate", "S2gate", "Sgate", "Squeezed", "Thermal",
-    "ThermalLossChannel", "Vacuum", "Vgate", "run",
+    "ThermalLossChannel", "Vacuum", "Vgate", "cv_neural_net_layers",
+    "cv_neural_net_layers_shapes", "init_cv_neural_net_layers", "run",
 ]

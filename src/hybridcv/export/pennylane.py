@@ -24,17 +24,18 @@ from typing import Any
 
 import numpy as np
 
-from hybridcv.models.vocab import CV_NAMES
+from hybridcv.models.vocab import CV_NAMES, cv_shapes
 
 #: the positional argument order of ``qml.CVNeuralNetLayers``
 PENNYLANE_ORDER = CV_NAMES
 
 
 def pennylane_shapes(n_layers: int, n_wires: int) -> list[tuple[int, int]]:
-    """``qml.CVNeuralNetLayers.shape(n_layers, n_wires)``, in :data:`PENNYLANE_ORDER`."""
-    n_if = n_wires * (n_wires - 1) // 2
-    return ([(n_layers, n_if)] * 2 + [(n_layers, n_wires)] * 3 + [(n_layers, n_if)] * 2
-            + [(n_layers, n_wires)] * 4)
+    """``qml.CVNeuralNetLayers.shape(n_layers, n_wires)``, in :data:`PENNYLANE_ORDER`
+    (:func:`hybridcv.models.vocab.cv_shapes`, the one definition; the same list as
+    :func:`hybridcv.circuits.templates.cv_neural_net_layers_shapes`)."""
+    shapes = cv_shapes(n_wires, n_layers)
+    return [shapes[n] for n in PENNYLANE_ORDER]
 
 
 def pennylane_arrays(cv: Mapping[str, Any], n_layers: int, n_wires: int,

@@ -21,6 +21,9 @@ CV_NAMES = ("theta_1", "phi_1", "varphi_1", "r", "phi_r",
 BEAMSPLITTER_NAMES = ("theta_1", "phi_1", "theta_2", "phi_2")
 #: the squeezing and displacement amplitudes (L1-regularised, a_max-initialised)
 AMPLITUDE_NAMES = ("r", "a")
+#: PennyLane's "active" CV-layer weights (squeezing, displacement, Kerr: the gates that change
+#: the photon number), drawn near zero by ``qml.init.cvqnn_layers_all``; the rest are angles
+ACTIVE_NAMES = ("r", "a", "k")
 
 #: the CV-layer weights of each gate group of the per-gate noise analysis (docs/method.md §8)
 GATE_GROUPS: dict[str, tuple[str, ...]] = {
