@@ -27,6 +27,10 @@ def test_api_reference_builds_without_warnings(tmp_path) -> None:
                 "hybridcv/train/objective.html", "hybridcv/records.html", "hybridcv/cli/main.html"):
         assert (tmp_path / rel).is_file(), rel
     assert "make_step" in (tmp_path / "hybridcv" / "train.html").read_text(encoding="utf-8")
+    templates = (tmp_path / "hybridcv" / "circuits" / "templates.html").read_text(encoding="utf-8")
+    for name in ("cv_neural_net_layers", "cv_neural_net_layers_shapes",
+                 "init_cv_neural_net_layers", "cvqnn_layers_all"):
+        assert name in templates, name
     assert not (tmp_path / "hybridcv" / "__main__.html").exists()
 
 
@@ -38,3 +42,22 @@ def test_strict_exit_status(tmp_path, monkeypatch, capsys) -> None:
     assert "a bad reference" in capsys.readouterr().err
     monkeypatch.setattr(build_api, "build", lambda output: [])
     assert build_api.main(["-o", str(tmp_path), "--strict"]) == 0
+
+
+def test_every_public_circuits_name_has_a_docstring() -> None:
+    """The circuit API is what SF and PennyLane users move to (docs/migrating.md): each public
+    class and function of ``hybridcv.circuits`` states its operator, convention or shape in its
+    own docstring (a class's, not one inherited)."""
+    import inspect
+
+    import hybridcv.circuits as circuits
+
+    missing = []
+    for name in circuits.__all__:
+        obj = getattr(circuits, name)
+        if not callable(obj):
+            continue  # OPERATIONS, a table
+        doc = obj.__dict__.get("__doc__") if inspect.isclass(obj) else obj.__doc__
+        if not (doc and doc.strip()):
+            missing.append(name)
+    assert missing == []

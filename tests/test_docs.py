@@ -3,10 +3,12 @@ executed by the test suite").
 
 Each file's ```` ```python ```` blocks run in order in one namespace (a page is a tour: later
 blocks use what earlier ones built), with the working directory and the hybridcv cache in a
-temporary folder. A block that is genuinely too long to run here is marked by the line
-``<!-- docs-test: skip REASON -->`` right before its fence; no example is marked so today. A
-fence that looks like Python under another name (``py``, ``python3``, ``pycon``) is an error,
-so that no example escapes the check by its spelling.
+temporary folder. A block that cannot run here is marked by the line
+``<!-- docs-test: skip REASON -->`` right before its fence: today only the Strawberry Fields and
+PennyLane programs that docs/migrating.md ports, shown beside their hybridcv versions (neither
+tool is installed); :func:`test_only_other_tools_code_is_skipped` keeps it so. A fence that
+looks like Python under another name (``py``, ``python3``, ``pycon``) is an error, so that no
+example escapes the check by its spelling.
 """
 
 from __future__ import annotations
@@ -63,6 +65,29 @@ def test_the_tour_pages_have_examples() -> None:
     library = [b for b in python_blocks(ROOT / "docs" / "library.md") if not b.skip]
     assert len(readme) >= 1 and len(library) >= 8
     assert "make_step" in readme[0].code and "HybridSpec" in readme[0].code
+
+
+def skip_reasons(path: Path) -> list[str]:
+    """The REASON of every ``<!-- docs-test: skip REASON -->`` mark of a Markdown file."""
+    return [m.group(1).strip() for m in re.finditer(r"<!--\s*docs-test:\s*skip\b(.*?)-->",
+                                                    path.read_text(encoding="utf-8"))]
+
+
+def test_only_other_tools_code_is_skipped() -> None:
+    """Every skipped block is another tool's code (docs/migrating.md's SF and PennyLane sides);
+    the migration page ports both, its hybridcv side runs (the template and optax training)."""
+    for path in FILES:
+        for reason in skip_reasons(path):
+            assert path.name == "migrating.md" and (
+                "Strawberry Fields code" in reason or "PennyLane CV code" in reason), (
+                f"{path.name}: a skipped example ({reason!r}); examples must run")
+    page = ROOT / "docs" / "migrating.md"
+    blocks = python_blocks(page)
+    skipped = [b.code for b in blocks if b.skip]
+    run = "".join(b.code for b in blocks if not b.skip)
+    assert any("import strawberryfields" in c for c in skipped)
+    assert any("qml.CVNeuralNetLayers" in c for c in skipped)
+    assert "cv_neural_net_layers(prog" in run and "optax.adam" in run and "load_blackbird" in run
 
 
 def test_block_extraction(tmp_path) -> None:

@@ -78,19 +78,22 @@ def init_cv_neural_net_layers(key: jax.Array, n_layers: int, n_wires: int, *,
                               low: float = 0.0, high: float = 2.0 * math.pi,
                               mean_active: float = 0.0, std_active: float = 0.1,
                               dtype: Any = jnp.float32) -> dict[str, jax.Array]:
-    """Initial weights as PennyLane's ``qml.init.cvqnn_layers_all(n_layers, n_wires)`` drew them
-    (``pennylane/init.py``, PennyLane 0.13-0.19; deprecated there in 0.18 for
-    ``CVNeuralNetLayers.shape``): the angles and phases ``theta_1, phi_1, varphi_1, phi_r,
-    theta_2, phi_2, varphi_2, phi_a`` uniform on ``[low, high) = [0, 2 pi)``
-    (``cvqnn_layers_theta_uniform`` etc.), the "active" weights ``r, a, k`` (squeezing,
-    displacement, Kerr: :data:`hybridcv.models.vocab.ACTIVE_NAMES`) normal with mean
-    ``mean_active = 0`` and standard deviation ``std_active = 0.1`` (``cvqnn_layers_r_normal``,
-    ``cvqnn_layers_a_normal``, ``cvqnn_layers_kappa_normal``).
+    """Initial weights as PennyLane's ``qml.init.cvqnn_layers_all(n_layers, n_wires)`` drew
+    them (``pennylane/init.py``; the module was deprecated in PennyLane 0.19,
+    PennyLaneAI/pennylane#1689, for ``CVNeuralNetLayers.shape``):
+
+    * the angles and phases ``theta_1, phi_1, varphi_1, phi_r, theta_2, phi_2, varphi_2,
+      phi_a`` uniform on ``[low, high) = [0, 2 pi)`` (``cvqnn_layers_theta_uniform`` etc.);
+    * the "active" weights ``r, a, k`` (squeezing, displacement, Kerr:
+      :data:`hybridcv.models.vocab.ACTIVE_NAMES`) normal with mean ``mean_active = 0`` and
+      standard deviation ``std_active = 0.1`` (``cvqnn_layers_r_normal``,
+      ``cvqnn_layers_a_normal``, ``cvqnn_layers_kappa_normal``).
 
     ``key``: a JAX PRNG key (split once per weight, so the draw is reproducible but not equal to
     NumPy's stream that PennyLane used). Returns ``{name: array}`` of the real ``dtype``, in
-    PennyLane's argument order (``list(weights.values())`` is the positional list), with the
-    shapes of :func:`cv_neural_net_layers_shapes`."""
+    PennyLane's argument order, with the shapes of :func:`cv_neural_net_layers_shapes`. (A JAX
+    transformation of the dict, an optimiser's update say, returns its keys sorted: take the
+    positional list as ``[weights[n] for n in CV_NAMES]``.)"""
     shapes = cv_neural_net_layers_shapes(n_layers, n_wires)
     if not high > low:
         raise ValueError(f"init_cv_neural_net_layers: need low < high, got [{low}, {high})")
