@@ -239,3 +239,11 @@ def main(argv: list[str]) -> int:
 
 if __name__ == "__main__":
     raise SystemExit(main(sys.argv[1:]))
+
+
+def test_the_heavy_first_schedule_names_existing_test_files():
+    from conftest import HEAVY_FIRST
+
+    root = Path(__file__).resolve().parent.parent
+    assert len(set(HEAVY_FIRST)) == len(HEAVY_FIRST)
+    assert [f for f in HEAVY_FIRST if not (root / f).is_file()] == []
