@@ -79,7 +79,7 @@ def _peak() -> int:
 
 
 _SPIED: list[tuple[Any, Any]] = []
-_MODULES = ("hybridcv.fock.memory", "hybridcv.fock.simulate", "hybridcv.circuits.run",
+_MODULES = ("hybridcv.fock.memory", "hybridcv.fock.simulation", "hybridcv.circuits.execute",
             "hybridcv.models.amax", "hybridcv.noise.curves", "hybridcv.train.guard")
 
 
@@ -137,7 +137,7 @@ def _workload(p: dict[str, Any]) -> None:
 
     work = p["work"]
     if work == "simulate":
-        from hybridcv.fock.simulate import simulate
+        from hybridcv.fock.simulation import simulate
 
         res = simulate(_circuit(p["modes"], p.get("lossy", False)), p["modes"], p["cutoff"],
                        kernel=p["kernel"])

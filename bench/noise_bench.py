@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
 
     import jax
 
-    from hybridcv.cli.main import main as hybridcv
+    from hybridcv.cli.app import main as hybridcv
 
     tmp = tempfile.TemporaryDirectory(prefix="noise_bench_")
     folder = Path(args.folder) if args.folder else Path(tmp.name) / "study"

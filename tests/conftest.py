@@ -109,38 +109,6 @@ def fake_training(monkeypatch):
     return patch_training(monkeypatch, metrics=True)
 
 
-_COMPILE_CACHE_ENV = "HYBRIDCV_TEST_COMPILE_CACHE"
-_made_cache: list[str] = []
-
-
-def pytest_configure(config):
-    """One persistent XLA compilation cache for the whole run, shared by its pytest-xdist
-    workers: a program two test files compile (the same training step, the same gate) is
-    compiled once. The folder is new for every run (the suite never depends on an earlier
-    one) and is removed at the end; HYBRIDCV_TEST_COMPILE_CACHE=off turns it off. Measured
-    on tests/fock and tests/circuits with two workers: 6 min 35 s without, 5 min 45 s with."""
-    import os
-    import tempfile
-
-    if os.environ.get(_COMPILE_CACHE_ENV) == "off":
-        return
-    if _COMPILE_CACHE_ENV not in os.environ:  # the controller, before its workers start
-        os.environ[_COMPILE_CACHE_ENV] = tempfile.mkdtemp(prefix="hybridcv-xla-cache-")
-        _made_cache.append(os.environ[_COMPILE_CACHE_ENV])
-    jax.config.update("jax_compilation_cache_dir", os.environ[_COMPILE_CACHE_ENV])
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", -1)
-
-
-def pytest_unconfigure(config):
-    import os
-    import shutil
-
-    for d in _made_cache:
-        shutil.rmtree(d, ignore_errors=True)
-        os.environ.pop(_COMPILE_CACHE_ENV, None)
-
-
 #: the files that take longest (``--durations``, 2026-12-21), scheduled first: pytest-xdist's
 #: ``--dist loadfile`` hands files to the workers in collection order, and one of these last
 #: would keep one worker busy for a minute after the other has finished

@@ -247,3 +247,25 @@ def test_the_heavy_first_schedule_names_existing_test_files():
     root = Path(__file__).resolve().parent.parent
     assert len(set(HEAVY_FIRST)) == len(HEAVY_FIRST)
     assert [f for f in HEAVY_FIRST if not (root / f).is_file()] == []
+
+
+def test_no_public_name_shadows_a_submodule():
+    """``hybridcv.fock.simulate`` was both a function and a module: ``hybridcv.fock.simulate.X``
+    then named the function's attribute. No package's attribute may share a submodule's name
+    unless it is that submodule."""
+    import importlib
+    import pkgutil
+    import types
+
+    import hybridcv
+
+    shadows = []
+    for info in [None, *pkgutil.walk_packages(hybridcv.__path__, "hybridcv.")]:
+        if info is not None and not info.ispkg:
+            continue
+        pkg = hybridcv if info is None else importlib.import_module(info.name)
+        for sub in pkgutil.iter_modules(pkg.__path__):
+            attr = getattr(pkg, sub.name, None)
+            if attr is not None and not isinstance(attr, types.ModuleType):
+                shadows.append(f"{pkg.__name__}.{sub.name}")
+    assert shadows == []

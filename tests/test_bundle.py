@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import DATA
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import load_records, read_bundle, write_bundle
 
 V1 = DATA / "records_v1"

@@ -22,7 +22,7 @@ from hypothesis import HealthCheck, given, settings  # hypothesis is in the test
 from hypothesis import strategies as st
 
 from fakes import fake_train_run
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 
 FAST = settings(max_examples=25, deadline=None, derandomize=True, database=None,
                 suppress_health_check=list(HealthCheck))

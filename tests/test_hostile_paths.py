@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import (
     check_run_id,
     read_record,

@@ -8,7 +8,7 @@ import logging
 
 import pytest
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.io import (
     cache_dir,
     read_cache_table,

@@ -22,7 +22,7 @@ import jax
 import numpy as np
 import pytest
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import (
     READABLE_VERSIONS,
     RUNS_DIR,

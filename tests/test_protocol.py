@@ -13,7 +13,7 @@ from hybridcv.models import HybridSpec, init_params
 from hybridcv.protocol import Protocol, load_protocol, match_protocol, packaged_protocols
 from hybridcv.sweep.study_file import configure, load_study, study_from_dict
 from hybridcv.train import TrainConfig
-from hybridcv.train.objective import objective
+from hybridcv.train.objective_fn import objective
 
 
 def test_packaged_protocols_and_their_settings() -> None:

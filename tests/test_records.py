@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from conftest import DATA
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.data import load_dataset
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 from hybridcv.records import (

@@ -35,7 +35,7 @@ def _walk(argv: list[str]) -> tuple[list, list, list]:
     as an argument, in order of first call, up to the first call of the gate sequence
     (:func:`hybridcv.fock.circuit.apply_gates`); and every such call as ``(caller module,
     module, function)``."""
-    from hybridcv.cli.main import main
+    from hybridcv.cli.app import main
     from hybridcv.models.spec import HybridSpec
     from hybridcv.train.description import Run
 

@@ -1,6 +1,6 @@
 """``python -m hybridcv ...``: the same as the ``hybridcv`` console script."""
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 
 if __name__ == "__main__":
     raise SystemExit(main())

@@ -108,7 +108,7 @@ def test_the_claims_block_of_a_page() -> None:
 
 
 def test_claims_cli_rewrites_a_page_and_names_a_missing_study(tmp_path, capsys) -> None:
-    from hybridcv.cli.main import main
+    from hybridcv.cli.app import main
     from hybridcv.records import write_bundle
 
     recs = _study({"a": [0.80, 0.85, 0.70, 0.90], "b": [0.75, 0.60, 0.25, 0.80]})

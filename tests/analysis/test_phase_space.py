@@ -12,7 +12,7 @@ import pytest
 
 from conftest import DATA
 from hybridcv.analysis.phase_space import add_wigner, gate_progression, summary
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.data import load_dataset
 from hybridcv.fock.circuit import cv_layer_ops
 from hybridcv.models.hybrid import hybrid_forward

@@ -180,7 +180,7 @@ def _study_folder(tmp_path):
 
 
 def test_report_cli_includes_compare_and_noise_results(tmp_path, capsys):
-    from hybridcv.cli.main import main
+    from hybridcv.cli.app import main
 
     folder = _study_folder(tmp_path / "study")
     _write_extras(folder)
@@ -219,7 +219,7 @@ def test_report_draws_fig2_of_networks_a_and_b_from_the_runs(tmp_path, capsys, m
 
     monkeypatch.setattr(predict, "predict_probs", fake)
 
-    from hybridcv.cli.main import main
+    from hybridcv.cli.app import main
     from hybridcv.models.network import init_params
     from hybridcv.models.spec import ClassicalSpec, HybridSpec
     from hybridcv.records import record_run_id, tree_to_lists, write_record

@@ -80,7 +80,7 @@ def browser() -> str:
 def test_report_renders_in_chromium(browser, tmp_path):
     from test_report import _study_folder, _write_extras
 
-    from hybridcv.cli.main import main
+    from hybridcv.cli.app import main
 
     folder = _study_folder(tmp_path / "study")
     _write_extras(folder)

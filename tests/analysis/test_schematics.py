@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 
 
 def test_figures_of_networks_a_and_b(tmp_path):

@@ -9,7 +9,7 @@ import math
 import pytest
 
 from hybridcv.analysis.sensitivity import sensitivity_markdown, sensitivity_rows
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import write_record
 
 

@@ -11,7 +11,7 @@ import pytest
 
 from hybridcv.analysis.report import write_report
 from hybridcv.analysis.study_figures import fig1d, fig3a, fig3b, fig3c
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.models.counting import count_parameters
 
 

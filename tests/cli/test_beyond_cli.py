@@ -8,9 +8,9 @@ import csv
 import pytest
 
 from conftest import assert_golden
+from hybridcv.cli.app import build_parser, main
 from hybridcv.cli.common import beyond_from_args
 from hybridcv.cli.cutoff_cmd import parse_cutoffs
-from hybridcv.cli.main import build_parser, main
 from hybridcv.records import load_records, run_id
 
 pytestmark = pytest.mark.usefixtures("isolated_cache")

@@ -8,7 +8,7 @@ import json
 import jax
 import pytest
 
-from hybridcv.cli.main import COMMANDS, main
+from hybridcv.cli.app import COMMANDS, main
 from hybridcv.models.network import init_params
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 from hybridcv.noise.select import select_record

@@ -11,7 +11,7 @@ import jax
 import pytest
 
 from hybridcv.analysis.enob_distribution import plot_distribution, summarize
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.models.network import init_params
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 from hybridcv.records import record_run_id, tree_to_lists, write_record

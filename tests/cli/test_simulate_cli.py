@@ -14,7 +14,7 @@ import pytest
 
 import hybridcv
 from hybridcv.cli import simulate_cmd
-from hybridcv.cli.main import COMMANDS, build_parser, main
+from hybridcv.cli.app import COMMANDS, build_parser, main
 from hybridcv.fock import simulate
 
 MOMENTS = ("quad_x", "quad_p", "mean_photon", "quad_x_var", "quad_p_var", "photon_var")
@@ -233,7 +233,7 @@ def test_python_dash_m(tmp_path):
 def test_import_is_light(tmp_path):
     code = (
         "import importlib, sys\n"
-        "m = importlib.import_module('hybridcv.cli.main')  # the package re-exports main()\n"
+        "m = importlib.import_module('hybridcv.cli.app')  # the package re-exports main()\n"
         "m.build_parser()\n"
         "heavy = [x for x in ('matplotlib', 'dask', 'pandas', 'sklearn') if x in sys.modules]\n"
         "assert not heavy, heavy\n"

@@ -8,7 +8,7 @@ import shutil
 import pytest
 
 from conftest import DATA, assert_golden
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import load_records
 
 

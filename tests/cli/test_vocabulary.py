@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pytest
 
-from hybridcv.cli.main import build_parser, main
+from hybridcv.cli.app import build_parser, main
 from hybridcv.records import record_run_id
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -9,7 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.data import load_dataset
 from hybridcv.export import (
     FreeParameter,

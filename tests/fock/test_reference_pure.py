@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from hybridcv.fock import gates, simulate
-from hybridcv.fock.simulate import expand, parse_ops
+from hybridcv.fock.op_list import expand, parse_ops
 
 
 def _ket(outputs: dict) -> np.ndarray:

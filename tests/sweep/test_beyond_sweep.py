@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 
 from conftest import assert_golden
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import load_records
 from hybridcv.sweep.study_file import study_from_dict
 

@@ -21,7 +21,7 @@ import pytest
 
 from conftest import assert_golden
 from fakes import fake_train_run
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.records import RUNS_DIR, load_records, record_run_id
 from hybridcv.sweep.executors import read_manifest, run_study, write_manifest
 from hybridcv.sweep.results import collect_table, study_status

@@ -8,7 +8,7 @@ import json
 import numpy as np
 import pytest
 
-from hybridcv.cli.main import main
+from hybridcv.cli.app import main
 from hybridcv.models.spec import ClassicalSpec, HybridSpec
 from hybridcv.records import load_records, record_at_epoch, record_epochs, record_network
 from hybridcv.sweep.study_file import study_from_dict

@@ -54,6 +54,6 @@ def test_bad_labels_are_named(labels, match) -> None:
 
 def test_public_name() -> None:
     import hybridcv.train
-    from hybridcv.train.objective import cross_entropy as home
+    from hybridcv.train.objective_fn import cross_entropy as home
 
     assert hybridcv.train.cross_entropy is home is cross_entropy

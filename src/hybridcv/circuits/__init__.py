@@ -4,7 +4,7 @@ by plain composition, and a pure, differentiable ``circuit.run(params)`` on the 
 kernels of :mod:`hybridcv.fock`.
 
 Modules: ``ops`` (the operations and free parameters :class:`Param`), ``program`` (the
-:class:`Circuit`), ``registers`` (SF's ``q[i]`` and the open contexts), ``run`` (execution and
+:class:`Circuit`), ``registers`` (SF's ``q[i]`` and the open contexts), ``execute`` (execution and
 the :class:`Result`), ``convert`` (the reference op-list format of
 :func:`hybridcv.fock.simulate`), ``draw`` (text and matplotlib), ``blackbird`` (SF's Blackbird
 text, import and export), ``templates`` (PennyLane's ``CVNeuralNetLayers``: shapes, initialiser,
@@ -24,6 +24,7 @@ Example::
     jax.grad(n1)({"r": 0.3})
 """
 
+from hybridcv.circuits.execute import Result, run
 from hybridcv.circuits.ops import (
     OPERATIONS,
     BSgate,
@@ -57,7 +58,6 @@ from hybridcv.circuits.ops import (
 )
 from hybridcv.circuits.program import Circuit
 from hybridcv.circuits.registers import RegRef
-from hybridcv.circuits.run import Result, run
 from hybridcv.circuits.templates import (
     cv_neural_net_layers,
     cv_neural_net_layers_shapes,

@@ -6,13 +6,13 @@ An op is ``{"gate": name, "params": [...], "modes": [...]}`` (tests/data/README.
 parameters in SF's order (defaults may be left out), and the reference blocks
 ``Interferometer`` (PennyLane angles: ``{"theta", "phi", "varphi"}``), ``CVNeuralNetLayer`` and
 ``HybridEncoding`` (dicts of per-wire lists), which are expanded into their primitive gates
-exactly as :func:`hybridcv.fock.simulate.simulate` expands them. An unknown gate name, bad modes
+exactly as :func:`hybridcv.fock.simulate` expands them. An unknown gate name, bad modes
 or values are a one-line ``ValueError``/``TypeError`` naming the op's index and gate.
 
 :func:`to_ops` writes the same format back: one dict per operation (``PennyLaneInterferometer``
 as the reference ``Interferometer`` block, ``Interferometer(U)`` as its decomposition into
 ``BSgate``/``Rgate``; a ``Vgate`` with a non-default grid carries ``"gamma_max"``). For a circuit
-of reference gates only, the output is accepted by :func:`hybridcv.fock.simulate.simulate` and
+of reference gates only, the output is accepted by :func:`hybridcv.fock.simulate` and
 ``Circuit.from_ops(to_ops(c), ...)`` equals ``c``.
 """
 
@@ -26,7 +26,7 @@ import numpy as np
 from hybridcv.circuits import ops as O
 from hybridcv.fock.circuit import cv_layer_ops, hybrid_encoding_ops
 from hybridcv.fock.gates_sf import DEFAULT_GAMMA_MAX
-from hybridcv.fock.simulate import BLOCK_KEYS
+from hybridcv.fock.op_list import BLOCK_KEYS, iter_op_dicts
 
 #: the names :func:`append_ops` accepts
 KNOWN_GATES = sorted((set(O.OPERATIONS) - {"PennyLaneInterferometer"}) | set(BLOCK_KEYS))
@@ -75,14 +75,7 @@ def append_ops(circuit: Any, ops: Any) -> Any:
     """Append an op list (module docstring) to ``circuit`` and return it; every op is validated
     as it is added, errors name ``op i (gate)``. ``Circuit.from_ops(ops, n_modes, cutoff)`` is
     this on a new circuit."""
-    if not isinstance(ops, Sequence) or isinstance(ops, (str, bytes)):
-        raise TypeError(f"ops must be a list of op dicts, got {type(ops).__name__}")
-    for i, d in enumerate(ops):
-        if not isinstance(d, Mapping) or "gate" not in d:
-            raise TypeError(f"op {i} must be a dict with 'gate', 'params', 'modes'; got {d!r}")
-        gate = d["gate"]
-        if gate not in KNOWN_GATES:
-            raise ValueError(f"op {i}: unknown gate {gate!r}; allowed: {', '.join(KNOWN_GATES)}")
+    for i, d, gate in iter_op_dicts(ops, KNOWN_GATES):
         modes = d.get("modes")
         if not isinstance(modes, Sequence) or isinstance(modes, str):
             raise TypeError(f"op {i} ({gate}): 'modes' must be a list of ints, got {modes!r}")

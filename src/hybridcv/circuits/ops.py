@@ -2,7 +2,7 @@
 
 Every operation is a small immutable record: its parameter values (in SF's order, defaults
 filled in) and, once placed on a circuit, the modes it acts on. Nothing here builds a matrix;
-:mod:`hybridcv.circuits.run` maps each operation to the exact builder of :mod:`hybridcv.fock`.
+:mod:`hybridcv.circuits.execute` maps each operation to the exact builder of :mod:`hybridcv.fock`.
 The conventions are those of ``strawberryfields.ops`` 0.23 (and of the builders, which are
 checked against SF's own matrices in tests/fock/test_sf_reference.py):
 

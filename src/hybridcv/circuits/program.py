@@ -21,7 +21,7 @@ wrong shape. Parameters are validated when the operation is made (:mod:`hybridcv
 
 A circuit is a pure function of its free parameters: ``circuit.run(params)`` with ``params`` a
 dict pytree ``{name: value}`` for every :class:`~hybridcv.circuits.ops.Param`, so ``jax.jit``,
-``jax.grad`` and ``jax.vmap`` go through it (:mod:`hybridcv.circuits.run`).
+``jax.grad`` and ``jax.vmap`` go through it (:mod:`hybridcv.circuits.execute`).
 """
 
 from __future__ import annotations
@@ -188,8 +188,8 @@ class Circuit:
     # ---- running and converting
     def run(self, params: Mapping[str, Any] | None = None, *, dtype: Any = None,
             kernel: str | None = None) -> Any:
-        """The final state from the vacuum (:func:`hybridcv.circuits.run.run`)."""
-        from hybridcv.circuits.run import run
+        """The final state from the vacuum (:func:`hybridcv.circuits.execute.run`)."""
+        from hybridcv.circuits.execute import run
 
         return run(self, params, dtype=dtype, kernel=kernel)
 

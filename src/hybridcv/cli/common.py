@@ -460,7 +460,7 @@ def format_result(result: Any) -> str:
 
 def diverged_outcome(records: list[dict], what: str = "runs") -> tuple[list[dict], int | None]:
     """``(records that trained, exit code or None)``: with every record diverged a message on
-    stderr and :data:`~hybridcv.cli.main.EXIT_DIVERGED`; with some, a warning naming them."""
+    stderr and :data:`~hybridcv.cli.app.EXIT_DIVERGED`; with some, a warning naming them."""
     from hybridcv.records import is_diverged
 
     ok = [r for r in records if not is_diverged(r)]

@@ -21,7 +21,7 @@ the mean of ``MeasureHomodyne(phi=0)`` samples; it is written as comments unless
 
 :func:`parse_blackbird` reads back exactly the subset written here (header, comments, the five
 primitive gates with number or free-parameter arguments, ``Measure*`` statements) into the
-reference op format of :func:`hybridcv.fock.simulate.simulate`; anything else is a
+reference op format of :func:`hybridcv.fock.simulate`; anything else is a
 ``ValueError`` naming the line.
 """
 

@@ -118,11 +118,11 @@ from hybridcv.fock.measure_states import (
 )
 from hybridcv.fock.moments import mode_moments, state_moments
 from hybridcv.fock.native import apply_gates_native, native_available
+from hybridcv.fock.op_list import parse_ops
 from hybridcv.fock.photon_loss import apply_loss, loss_kraus
-from hybridcv.fock.simulate import (
+from hybridcv.fock.simulation import (
     JaxSimulationResult,
     SimulationResult,
-    parse_ops,
     simulate,
     simulate_jax,
 )

@@ -41,7 +41,7 @@ from hybridcv.models.forward_fn import ForwardFn, make_forward
 from hybridcv.models.network import clip_params, init_params
 from hybridcv.models.spec import Spec
 from hybridcv.train.config import TrainConfig, make_optimizer
-from hybridcv.train.objective import cross_entropy, objective
+from hybridcv.train.objective_fn import cross_entropy, objective
 
 
 class Data(NamedTuple):

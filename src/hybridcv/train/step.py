@@ -16,7 +16,7 @@ import optax
 from hybridcv.models.forward_fn import make_forward
 from hybridcv.models.network import clip_params
 from hybridcv.models.spec import Spec
-from hybridcv.train.objective import L1, objective
+from hybridcv.train.objective_fn import L1, objective
 
 Step = Callable[[Any, Any, jax.Array, jax.Array], tuple[Any, Any, jax.Array]]
 
@@ -28,7 +28,7 @@ def make_step(spec: Spec, optimizer: optax.GradientTransformation, a_max: float 
 
     One gradient step of the objective ``J = mean_i l_i + l1 * (sum |r| + sum |a|)
     + l2 * (sum r^2 + sum a^2)``
-    (:func:`hybridcv.train.objective.objective`: cross-entropy, labels ``y`` integer ``(B,)`` or
+    (:func:`hybridcv.train.objective_fn.objective`: cross-entropy, labels ``y`` integer ``(B,)`` or
     one-hot ``(B, C)``, plus the L1 term of docs/method.md §2.6) through the plain forward pass
     of ``spec`` (``a_max=None``: ``spec.a_max``; a hybrid with neither is a ``ValueError``).
     ``optimizer`` is any optax transformation (``opt_state = optimizer.init(params)``); after
