@@ -5,10 +5,23 @@ from __future__ import annotations
 
 import gzip
 import json
+import os
 from pathlib import Path
 
-import jax
-import pytest
+# XLA's CPU compiler at its fastest setting: the suite is compile-bound (hundreds of small
+# programs, each run a few times), so LLVM's expensive optimisations cost more than they save.
+# The results are the same IEEE arithmetic (no fast-math either way); only the generated code's
+# speed differs. Measured on tests/fock + tests/circuits with two workers, 2026-12-21: 4 min 40 s
+# with XLA's defaults, 3 min 51 s with these. HYBRIDCV_TEST_XLA_DEFAULTS=1 runs the suite with
+# XLA's defaults. Set before JAX starts its CPU backend (it reads XLA_FLAGS then), here in the
+# controller and inherited by the pytest-xdist workers.
+if not os.environ.get("HYBRIDCV_TEST_XLA_DEFAULTS"):
+    _FAST_COMPILE = "--xla_backend_optimization_level=0 --xla_llvm_disable_expensive_passes=true"
+    if _FAST_COMPILE not in os.environ.get("XLA_FLAGS", ""):
+        os.environ["XLA_FLAGS"] = f"{os.environ.get('XLA_FLAGS', '')} {_FAST_COMPILE}".strip()
+
+import jax  # noqa: E402
+import pytest  # noqa: E402
 
 DATA = Path(__file__).resolve().parent / "data"
 
