@@ -110,7 +110,24 @@ class OptionalBuildExt(build_ext):
         if original is not None:
             self.compiler.call = lambda cmd, **kw: self._run(cmd, original, **kw)
         self.compiler.spawn = lambda cmd, **kw: self._run(cmd, None)
+        self.compiler.compile = self._parallel(self.compiler.compile)
         super().build_extensions()
+
+    @staticmethod
+    def _parallel(compile_sources):
+        """``compiler.compile`` that compiles the sources of one extension at once, one thread
+        per source up to the CPUs (csrc/fock_native.cc beside csrc/isa_copies.cc: about half
+        the build's time), the objects in source order."""
+        from concurrent.futures import ThreadPoolExecutor
+
+        def compile_all(sources, *args, **kwargs):
+            if len(sources) < 2:
+                return compile_sources(sources, *args, **kwargs)
+            with ThreadPoolExecutor(min(len(sources), os.cpu_count() or 1)) as pool:
+                parts = list(pool.map(lambda s: compile_sources([s], *args, **kwargs), sources))
+            return [obj for part in parts for obj in part]
+
+        return compile_all
 
     def _not_built(self, why: str, log: str | None = None) -> None:
         """One line (the compiler's output was printed as it ran); fail if the kernel is
@@ -224,9 +241,9 @@ if __name__ == "__main__":  # setuptools' build backend runs this file as __main
         ext_modules=[
             Extension(
                 "hybridcv.fock._fock_native",
-                sources=["csrc/fock_native.cc"],
-                depends=["csrc/block.h", "csrc/build_record.h", "csrc/tile_ops.h",
-                         "csrc/tile_pass.h", "csrc/worker_pool.h"],
+                sources=["csrc/fock_native.cc", "csrc/isa_copies.cc"],
+                depends=["csrc/block.h", "csrc/build_record.h", "csrc/plan.h",
+                         "csrc/tile_ops.h", "csrc/tile_pass.h", "csrc/worker_pool.h"],
                 language="c++",
                 extra_link_args=["-pthread"],
             )
