@@ -24,7 +24,8 @@ def test_api_reference_builds_without_warnings(tmp_path) -> None:
     assert "simulate_jax" in page and "JaxSimulationResult" in page
     # every public module has its page, the first-hour API included
     for rel in ("hybridcv.html", "hybridcv/models/network.html", "hybridcv/train/step.html",
-                "hybridcv/train/objective_fn.html", "hybridcv/records.html", "hybridcv/cli/app.html"):
+                "hybridcv/train/objective_fn.html", "hybridcv/records.html",
+                "hybridcv/cli/app.html"):
         assert (tmp_path / rel).is_file(), rel
     assert "make_step" in (tmp_path / "hybridcv" / "train.html").read_text(encoding="utf-8")
     templates = (tmp_path / "hybridcv" / "circuits" / "templates.html").read_text(encoding="utf-8")

@@ -175,3 +175,14 @@ def test_sizes_are_checked_before_allocation():
     big = Circuit(9, 10).append(LossChannel(0.5), 0)  # a ket fits, its density matrix does not
     with pytest.raises(SizeError, match=r"Circuit.run \(9 modes, cutoff 10\).*density matrix"):
         big.run(kernel="xla")
+
+
+def test_a_free_parameter_inside_an_angle_list_is_refused():
+    """A Param among the angles of a list was accepted, then unknown to run (free_parameters
+    did not see it): one Param stands for a whole angle array, or the angles are real."""
+    from hybridcv.circuits import PennyLaneInterferometer
+
+    with pytest.raises(TypeError, match=r"theta\[0\] is the free parameter"):
+        PennyLaneInterferometer((Param("t"),), (0.1,), (0.0, 0.2))
+    ok = PennyLaneInterferometer(Param("t"), (0.1,), (0.0, 0.2))
+    assert ok.free_parameters() == {"t"}

@@ -492,6 +492,11 @@ class PennyLaneInterferometer(Operation):
                 out.append(v)
                 continue
             if isinstance(v, (list, tuple)):
+                for i, x in enumerate(v):
+                    if isinstance(x, Param):  # one Param per angle list, or real values
+                        raise TypeError(f"{self.name}: {n}[{i}] is the free parameter {x}; "
+                                        f"give {n} as one Param (an array of angles) or as "
+                                        "real values")
                 out.append(tuple(check_real(self.name, f"{n}[{i}]", x) for i, x in enumerate(v)))
                 continue
             arr = np.asarray(v)
