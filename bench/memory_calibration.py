@@ -187,11 +187,9 @@ def estimate(p: dict[str, Any]) -> int:
     running it: the workload is started and stopped at its first ``check_memory`` (every check
     runs before anything is allocated). tests/fock/test_memory.py calls this on every committed
     row."""
-    import os as _os
-
     seen = _capture(stop=True)
-    old = _os.environ.get("HYBRIDCV_MEMORY_LIMIT")
-    _os.environ["HYBRIDCV_MEMORY_LIMIT"] = "off"  # the guard's own verdict is not the question
+    old = os.environ.get("HYBRIDCV_MEMORY_LIMIT")
+    os.environ["HYBRIDCV_MEMORY_LIMIT"] = "off"  # the guard's own verdict is not the question
     try:
         _workload(p)
     except _Estimated:
@@ -199,9 +197,9 @@ def estimate(p: dict[str, Any]) -> int:
     finally:
         _restore_capture()
         if old is None:
-            del _os.environ["HYBRIDCV_MEMORY_LIMIT"]
+            del os.environ["HYBRIDCV_MEMORY_LIMIT"]
         else:
-            _os.environ["HYBRIDCV_MEMORY_LIMIT"] = old
+            os.environ["HYBRIDCV_MEMORY_LIMIT"] = old
     raise RuntimeError(f"{p}: the workload never checked its memory")
 
 

@@ -35,6 +35,22 @@ MEMORY_ENV = "HYBRIDCV_MEMORY_LIMIT"
 log = logging.getLogger("hybridcv")
 
 
+def env_int(name: str, default: int) -> int:
+    """The integer ``>= 0`` in ``$name`` (``default`` when unset or empty); ``ValueError`` naming
+    the variable and its value otherwise. The one reader of hybridcv's integer settings
+    (``HYBRIDCV_NATIVE_THREADS``, ``HYBRIDCV_NATIVE_TAPE_MB``)."""
+    raw = os.environ.get(name, "").strip()
+    if not raw:
+        return default
+    try:
+        value = int(raw)
+    except ValueError:
+        raise ValueError(f"${name} must be an integer, got {raw[:40]!r}") from None
+    if value < 0:
+        raise ValueError(f"${name} must be >= 0, got {value}")
+    return value
+
+
 def cache_dir() -> Path:
     """``$HYBRIDCV_CACHE_DIR``, or ``~/.cache/hybridcv`` when it is unset or empty."""
     return Path(os.environ.get(CACHE_ENV) or Path.home() / ".cache" / "hybridcv")

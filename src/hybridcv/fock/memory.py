@@ -64,7 +64,7 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
-from hybridcv.io import MEMORY_ENV, available_memory
+from hybridcv.io import MEMORY_ENV, available_memory, env_int
 
 #: hard bound on the amplitudes of one state (batch included), whatever the memory limit
 MAX_STATE_ELEMENTS = 2**40
@@ -246,13 +246,12 @@ def _safe(modelled: float, program: int = 0) -> int:
 
 # ---- the native kernel ---------------------------------------------------------------------
 def _env_count(name: str, default: int) -> int:
-    raw = os.environ.get(name, "").strip()
-    if not raw:
-        return default
+    """:func:`hybridcv.io.env_int`, as a :class:`SizeError`; 0 (the kernel's "one per CPU")
+    counts as ``default``."""
     try:
-        value = int(raw)
-    except ValueError:
-        raise SizeError(f"${name} must be an integer, got {raw!r}") from None
+        value = env_int(name, default)
+    except ValueError as exc:
+        raise SizeError(str(exc)) from None
     return count(f"${name}", value, minimum=0) or default
 
 

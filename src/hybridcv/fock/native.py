@@ -43,6 +43,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from hybridcv.fock.gate_kinds import GATE_KINDS, REAL_KINDS
+from hybridcv.io import env_int
 
 _APPLY = "hybridcv_fock_apply"
 _VJP = "hybridcv_fock_apply_vjp"
@@ -232,19 +233,6 @@ def default_threads() -> int:
     return 0
 
 
-def _env_int(name: str, default: int) -> int:
-    raw = os.environ.get(name, "")
-    if not raw:
-        return default
-    try:
-        value = int(raw)
-    except ValueError:
-        raise ValueError(f"{name} must be an integer, got {raw!r}") from None
-    if value < 0:
-        raise ValueError(f"{name} must be >= 0, got {value}")
-    return value
-
-
 def _check_gates(state: jax.Array, gates: Sequence[tuple]) -> tuple[int, int, int]:
     """Validate shapes and dtypes before anything reaches the kernel: ``(modes, cutoff, batch)``."""
     if state.dtype not in (jnp.complex64, jnp.complex128):
@@ -318,8 +306,8 @@ def apply_gates_native(state: jax.Array, gates: Sequence[tuple]) -> jax.Array:
         tuple(int(m[0]) for _, m, _ in gates),
         tuple(int(m[1]) if len(m) > 1 else -1 for _, m, _ in gates),
         tuple(int(p) for p in per_sample),
-        _env_int("HYBRIDCV_NATIVE_THREADS", default_threads()),
-        _env_int("HYBRIDCV_NATIVE_TAPE_MB", DEFAULT_TAPE_MB),
+        env_int("HYBRIDCV_NATIVE_THREADS", default_threads()),
+        env_int("HYBRIDCV_NATIVE_TAPE_MB", DEFAULT_TAPE_MB),
     )
     out = _apply(static, state, *shaped)
     return out

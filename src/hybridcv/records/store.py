@@ -96,8 +96,7 @@ def read_record(path: str | os.PathLike, run_id: str | None = None) -> dict[str,
         raise RecordError(str(path), f"cannot read: {exc.strerror or exc}",
                           kind="unreadable") from None
     except ValueError as exc:  # a FIFO, a device, a file over the size limit: left alone
-        raise RecordError(str(path), f"cannot read: {str(exc).split(': ', 1)[-1]}",
-                          kind="unreadable") from None
+        raise RecordError(str(path), f"cannot read: {exc}", kind="unreadable") from None
     rec = upgrade(raw, where=str(path))
     if run_id is not None:
         stored = rec.get("run_id", run_id)

@@ -102,8 +102,9 @@ def is_stale(info: dict[str, Any], now: float | None = None) -> bool:
         if not (isinstance(pid, int) and _pid_alive(pid)):
             return True
         start = info.get("start")
-        if isinstance(start, str) and start_time(pid) is not None:
-            return start_time(pid) != start  # the same process: live however long it pauses
+        now_start = start_time(pid) if isinstance(start, str) else None
+        if now_start is not None:
+            return now_start != start  # the same process: live however long it pauses
     try:
         return now - float(info.get("mtime", 0.0)) > STALE_AFTER_S
     except (TypeError, ValueError):
