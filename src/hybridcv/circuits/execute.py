@@ -133,18 +133,6 @@ def _check_reads(params: Mapping[str, Any], reads: dict[str, list[tuple[int, ...
                              f"expected)")
 
 
-def _check_mesh(op: O.PennyLaneInterferometer, values: list[Any]) -> None:
-    """The resolved angle vectors of a PennyLane interferometer have ``M(M-1)/2``, ``M(M-1)/2``
-    and ``M`` entries (a short traced vector would otherwise be read out of bounds)."""
-    m = len(op.modes)
-    want = (m * (m - 1) // 2, m * (m - 1) // 2, m)
-    for pname, v, n in zip(op.param_names, values, want, strict=True):
-        got = len(v) if isinstance(v, tuple) else (np.shape(v) or (None,))[0]
-        if got != n:
-            raise ValueError(f"{op} on {m} modes: {pname} needs {n} angle(s), got shape "
-                             f"{np.shape(v)}")
-
-
 def _resolve(op: O.Operation, params: Mapping[str, Any], reads: dict[str, list[tuple[int, ...]]],
              cutoff: int) -> list[Any]:
     """The operation's parameter values with every Param looked up (and checked: real and
@@ -157,7 +145,7 @@ def _resolve(op: O.Operation, params: Mapping[str, Any], reads: dict[str, list[t
                 O.check_real(f"{op}", pname, v)
         out.append(v)
     if isinstance(op, O.PennyLaneInterferometer):
-        _check_mesh(op, out)
+        op.length_check(len(op.modes), out)
     if isinstance(op, O.Vgate) and isinstance(op.params[0], O.Param):
         O.check_cubic_phase(out[0], cutoff, op.gamma_max)
     if isinstance(op, (O.LossChannel, O.ThermalLossChannel)):

@@ -507,13 +507,18 @@ class PennyLaneInterferometer(Operation):
             out.append(v)
         return out
 
-    def length_check(self, n_modes: int) -> None:
+    def length_check(self, n_modes: int, values: Sequence[Any] | None = None) -> None:
+        """``ValueError`` unless ``theta``, ``phi`` have ``M(M-1)/2`` entries and ``varphi``
+        ``M``: the operation's own values (a free Param is checked once resolved: ``values``,
+        from :func:`hybridcv.circuits.execute.run`, where a short traced vector would otherwise
+        be read out of bounds)."""
         want = {"theta": n_modes * (n_modes - 1) // 2, "phi": n_modes * (n_modes - 1) // 2,
                 "varphi": n_modes}
-        for n, v in zip(self.param_names, self.params, strict=True):
+        for n, v in zip(self.param_names, self.params if values is None else values,
+                        strict=True):
             if isinstance(v, Param):
                 continue
-            got = len(v) if isinstance(v, tuple) else np.shape(v)[0]
+            got = len(v) if isinstance(v, tuple) else (np.shape(v) or (None,))[0]
             if got != want[n]:
                 raise ValueError(f"{self.name} on {n_modes} modes: {n} needs {want[n]} "
                                  f"angle(s), got {got}")

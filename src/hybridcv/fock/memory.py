@@ -204,7 +204,7 @@ def check_state_size(modes: int, cutoff: int, batch: int = 1, mixed: bool = Fals
             f"{show(cutoff)}^{show(power)}{f' x {show(batch)}' if int(batch) > 1 else ''} = "
             f"{_log_text(log_n)} amplitudes, beyond the {MAX_STATE_ELEMENTS:.3g} any machine "
             "can hold; use fewer modes or a smaller cutoff")
-    return int(batch) * int(cutoff) ** (int(modes) * (2 if mixed else 1))
+    return state_elements(modes, cutoff, batch, mixed)
 
 
 def state_elements(modes: int, cutoff: int, batch: int = 1, mixed: bool = False) -> int:
